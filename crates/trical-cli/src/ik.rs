@@ -1,0 +1,91 @@
+//! `trical ik`: every inverse-kinematics solution of a TCP pose.
+
+use std::io::Write;
+
+use serde::Serialize;
+use trical_core::{Chain, Frame, Workspace};
+
+use crate::RobotArg;
+
+/// Arguments of `trical ik`.
+#[derive(Debug, clap::Args)]
+pub struct IkArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// TCP pose in the world frame: `x,y,z,alpha,beta,gamma` (mm; ZYX degrees).
+    #[arg(long, value_name = "X,Y,Z,A,B,C", allow_hyphen_values = true)]
+    pose: String,
+    /// One JSON object per solution and line.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct IkLine {
+    q_deg: [f64; 6],
+    shoulder: &'static str,
+    elbow: &'static str,
+    wrist: &'static str,
+    /// Position error of FK(q) against the target, mm.
+    error_mm: f64,
+}
+
+/// Run `trical ik`.
+pub fn run(args: &IkArgs) -> anyhow::Result<()> {
+    let model = trical_io::read_robot(&args.robot.robot)?;
+    let p = crate::parse_list::<6>("--pose", &args.pose)?;
+    let target = Frame::from_xyz_zyx(
+        [p[0], p[1], p[2]],
+        [p[3].to_radians(), p[4].to_radians(), p[5].to_radians()],
+    );
+    let chain = Chain::new(&model);
+    let sols = chain.ik(&target)?;
+    let mut ws = Workspace::new();
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    if !args.json {
+        writeln!(
+            out,
+            "{} solution(s); joints in degrees; error = |FK(q) - target| in mm",
+            sols.len()
+        )?;
+    }
+    for s in sols.iter() {
+        let err = (chain.fk(&s.q, &mut ws).p - target.p).norm();
+        let c = s.config.to_string();
+        let mut flags = c.split('/');
+        let line = IkLine {
+            q_deg: s.q.map(f64::to_degrees),
+            shoulder: if flags.next() == Some("front") {
+                "front"
+            } else {
+                "back"
+            },
+            elbow: if flags.next() == Some("up") {
+                "up"
+            } else {
+                "down"
+            },
+            wrist: if flags.next() == Some("flip") {
+                "flip"
+            } else {
+                "noflip"
+            },
+            error_mm: err,
+        };
+        if args.json {
+            serde_json::to_writer(&mut out, &line)?;
+            writeln!(out)?;
+        } else {
+            writeln!(
+                out,
+                "{:<18} {}   error {:.1e}",
+                c,
+                crate::fk::fmt6(&line.q_deg, 4),
+                err
+            )?;
+        }
+    }
+    out.flush()?;
+    Ok(())
+}

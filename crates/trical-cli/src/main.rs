@@ -1,0 +1,80 @@
+//! `trical`: TriCal robot calibration from the command line.
+//!
+//! Exit codes: 0 ok, 1 usage or input error (a clear message on stderr).
+
+mod fk;
+mod ik;
+mod joints_csv;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// TriCal robot calibration: kinematics, identification and cell control for six-axis robots.
+#[derive(Debug, Parser)]
+#[command(name = "trical", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Forward kinematics: world → TCP pose (mm) with compliance, and holding torques (N·m).
+    Fk(fk::FkArgs),
+    /// Inverse kinematics: every joint solution (degrees) of a TCP pose inside the limits.
+    Ik(ik::IkArgs),
+}
+
+/// Common option: the robot model file.
+#[derive(Debug, clap::Args)]
+struct RobotArg {
+    /// Robot model TOML (docs/formats.md).
+    #[arg(long, value_name = "FILE")]
+    robot: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 1 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Fk(a) => fk::run(&a),
+        Command::Ik(a) => ik::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("trical: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Parse `v1,v2,...` into exactly `N` finite numbers, naming the flag in errors.
+pub(crate) fn parse_list<const N: usize>(flag: &str, text: &str) -> anyhow::Result<[f64; N]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        anyhow::bail!(
+            "{flag}: expected {N} comma-separated numbers, got {} in `{text}`",
+            parts.len()
+        );
+    }
+    let mut out = [0.0; N];
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p
+            .parse()
+            .map_err(|_| anyhow::anyhow!("{flag}: value {} `{p}` is not a number", i + 1))?;
+        if !v.is_finite() {
+            anyhow::bail!("{flag}: value {} `{p}` is not finite", i + 1);
+        }
+        out[i] = v;
+    }
+    Ok(out)
+}

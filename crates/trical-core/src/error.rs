@@ -1,0 +1,89 @@
+//! The errors of trical-core: each says what went wrong and where.
+
+use thiserror::Error;
+
+/// Everything core can refuse. Bad input is one of these, never a panic.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CoreError {
+    /// The robot model TOML does not parse (syntax, wrong type, unknown key).
+    #[error("robot model: {message}")]
+    ModelSyntax {
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A field of the robot model has an invalid value.
+    #[error("robot model: `{field}`: {reason}")]
+    ModelInvalid {
+        /// Path of the field, e.g. `joints[3].limits_deg`.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A parameter name that trical does not know.
+    #[error(
+        "unknown parameter `{name}` (known: alpha0..alpha5, a0..a5, beta0..beta5, theta1..theta6, d1..d6, c1..c6, base_x..base_gamma, tool_x..tool_gamma)"
+    )]
+    UnknownParameter {
+        /// The name given.
+        name: String,
+    },
+    /// A value that must be finite was not.
+    #[error("{what}: value {value} is not finite")]
+    NotFinite {
+        /// Which input.
+        what: String,
+        /// The value.
+        value: f64,
+    },
+    /// An IK target out of reach of the arm.
+    #[error("inverse kinematics: target unreachable ({reason})")]
+    Unreachable {
+        /// Why: which sub-problem has no solution.
+        reason: String,
+    },
+    /// An IK target at (or numerically too close to) a singular configuration.
+    #[error("inverse kinematics: target is singular ({kind} singularity)")]
+    Singular {
+        /// `shoulder`, `elbow` or `wrist`.
+        kind: &'static str,
+    },
+    /// Every IK solution lies outside the joint limits.
+    #[error("inverse kinematics: {n} solution(s) found, none inside the joint limits")]
+    OutsideLimits {
+        /// How many solutions there were before the limit check.
+        n: usize,
+    },
+    /// The model is not of the analytic family (offset shoulder, parallel 2–3, spherical wrist).
+    #[error("analytic inverse kinematics: model is not of the supported family: {reason}")]
+    NotAnalytic {
+        /// Which condition failed.
+        reason: String,
+    },
+    /// The numerical IK did not converge.
+    #[error(
+        "numerical inverse kinematics did not converge after {iterations} iterations (position error {position_mm:.3e} mm, rotation error {rotation_rad:.3e} rad)"
+    )]
+    NoConvergence {
+        /// Iterations spent.
+        iterations: usize,
+        /// Remaining position error, mm.
+        position_mm: f64,
+        /// Remaining rotation error, rad.
+        rotation_rad: f64,
+    },
+}
+
+/// Result alias for trical-core.
+pub type Result<T> = std::result::Result<T, CoreError>;
+
+/// Check that a value is finite, naming it in the error.
+pub(crate) fn finite(what: impl FnOnce() -> String, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(CoreError::NotFinite {
+            what: what(),
+            value,
+        })
+    }
+}

@@ -1,0 +1,625 @@
+//! Inverse kinematics: analytic for the KR AGILUS family, numerical for calibrated models.
+//!
+//! The analytic solver covers the family of thesis §3.4 — an offset shoulder (α0 ∈ {0°,
+//! 180°}, α1 = ±90°), parallel axes 2 and 3 (α2 = 0, β = 0), an elbow offset (a3) and a
+//! spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0) — for any link lengths, lateral
+//! offsets d2 + d3, base and tool. It returns every configuration (up to 8: shoulder
+//! front/back × elbow up/down × wrist flip/no-flip) inside the joint limits.
+//!
+//! A calibrated model (non-zero β, perturbed α, a4, a5, compliance) is solved by damped
+//! Newton on the full model, seeded from the analytic solutions of its nearest family
+//! member ([`Chain::analytic_projection`]).
+//!
+//! Joints with a range beyond ±180° (A4, A6 of the KR6) have turn-equivalent solutions;
+//! one per configuration is returned: the one in (−180°, 180°] if it is inside the
+//! limits, otherwise the first of q ± 360° that is. [`nearest_turn`] moves a solution to
+//! the equivalent nearest a given joint vector.
+
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+use nalgebra::{Matrix6, Vector3, Vector6};
+
+use crate::chain::{Chain, Joints, Link, Workspace};
+use crate::error::{CoreError, Result};
+use crate::frame::{Frame, rotation_log};
+
+/// Shoulder configuration: the wrist centre in front of axis 1 or behind it (overhead).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Shoulder {
+    /// Wrist centre on the side of axis 1 the arm points to (x of frame 1 ≥ 0).
+    Front,
+    /// Wrist centre behind axis 1.
+    Back,
+}
+
+/// Elbow configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Elbow {
+    /// The branch of the home pose (0, −90°, 90°, 0, 0, 0) of the KR AGILUS.
+    Up,
+    /// The other branch.
+    Down,
+}
+
+/// Wrist configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Wrist {
+    /// sin θ5 > 0 (A5 > 0 for the KR6).
+    NoFlip,
+    /// sin θ5 < 0.
+    Flip,
+}
+
+/// The configuration flags of a solution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Config {
+    /// Shoulder front / back.
+    pub shoulder: Shoulder,
+    /// Elbow up / down.
+    pub elbow: Elbow,
+    /// Wrist flip / no flip.
+    pub wrist: Wrist,
+}
+
+impl std::fmt::Display for Config {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self.shoulder {
+            Shoulder::Front => "front",
+            Shoulder::Back => "back",
+        };
+        let e = match self.elbow {
+            Elbow::Up => "up",
+            Elbow::Down => "down",
+        };
+        let w = match self.wrist {
+            Wrist::NoFlip => "noflip",
+            Wrist::Flip => "flip",
+        };
+        write!(f, "{s}/{e}/{w}")
+    }
+}
+
+/// One IK solution: joint values (rad) and their configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkSolution {
+    /// Joint values, rad, inside the limits.
+    pub q: Joints,
+    /// Configuration flags.
+    pub config: Config,
+}
+
+/// Up to eight solutions, stored inline (no allocation).
+#[derive(Debug, Clone, Copy)]
+pub struct IkSolutions {
+    sols: [IkSolution; 8],
+    n: usize,
+}
+
+impl IkSolutions {
+    fn new() -> Self {
+        let empty = IkSolution {
+            q: [0.0; 6],
+            config: Config {
+                shoulder: Shoulder::Front,
+                elbow: Elbow::Up,
+                wrist: Wrist::NoFlip,
+            },
+        };
+        Self {
+            sols: [empty; 8],
+            n: 0,
+        }
+    }
+
+    fn push(&mut self, s: IkSolution) {
+        if self.n < 8 {
+            self.sols[self.n] = s;
+            self.n += 1;
+        }
+    }
+
+    /// The solutions as a slice.
+    pub fn as_slice(&self) -> &[IkSolution] {
+        &self.sols[..self.n]
+    }
+
+    /// How many.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Iterate.
+    pub fn iter(&self) -> std::slice::Iter<'_, IkSolution> {
+        self.as_slice().iter()
+    }
+
+    /// The solution of a given configuration, if present.
+    pub fn with_config(&self, c: Config) -> Option<&IkSolution> {
+        self.iter().find(|s| s.config == c)
+    }
+}
+
+/// Tolerances of the solvers.
+mod tol {
+    /// |α − family value| (rad) accepted as exact by the analytic solver.
+    pub const FAMILY_ANGLE: f64 = 1e-12;
+    /// Lengths (mm) accepted as zero.
+    pub const FAMILY_LENGTH: f64 = 1e-12;
+    /// Wrist centre closer than this (mm) to axis 1: shoulder singularity.
+    pub const SHOULDER_MM: f64 = 1e-6;
+    /// |cos| of the elbow angle above 1 − this: arm stretched or folded (elbow singularity).
+    pub const ELBOW: f64 = 1e-12;
+    /// |sin θ5| below this: wrist singularity (axes 4 and 6 aligned).
+    pub const WRIST: f64 = 1e-9;
+    /// Numerical IK convergence, mm.
+    pub const NUM_POS_MM: f64 = 1e-11;
+    /// Numerical IK convergence, rad.
+    pub const NUM_ROT_RAD: f64 = 1e-13;
+}
+
+/// The analytic geometry of a family member, checked and precomputed.
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    s0: f64, // cos α0 = ±1 (α0 ∈ {0, π})
+    a0: f64,
+    d1: f64,
+    s1: f64, // sin α1 = ±1
+    a1: f64,
+    lat: f64, // d2 + d3
+    a2: f64,
+    b: [f64; 2], // wrist centre in frame 3, in the plane of axes 2–3: (a3, −sin α3·d4)
+    psi: f64,
+    len_b: f64,
+    s3: f64,
+    s4: f64,
+    s5: f64,
+    d6: f64,
+}
+
+fn near(x: f64, v: f64, tol: f64) -> bool {
+    (x - v).abs() <= tol
+}
+
+impl Geometry {
+    fn of(links: &[Link; 6]) -> Result<Geometry> {
+        let bad = |reason: String| Err(CoreError::NotAnalytic { reason });
+        let l = links;
+        for (i, li) in l.iter().enumerate() {
+            if li.beta.abs() > tol::FAMILY_ANGLE {
+                return bad(format!("beta{i} is not 0"));
+            }
+        }
+        let right = |a: f64| near(a.abs(), FRAC_PI_2, tol::FAMILY_ANGLE);
+        let c0 = l[0].alpha.cos();
+        if !(near(l[0].alpha, 0.0, tol::FAMILY_ANGLE)
+            || near(l[0].alpha.abs(), PI, tol::FAMILY_ANGLE))
+        {
+            return bad("alpha0 must be 0 or 180 degrees".into());
+        }
+        if !right(l[1].alpha) {
+            return bad("alpha1 must be ±90 degrees".into());
+        }
+        if !near(l[2].alpha, 0.0, tol::FAMILY_ANGLE) {
+            return bad("alpha2 must be 0 (axes 2 and 3 parallel)".into());
+        }
+        for k in 3..6 {
+            if !right(l[k].alpha) {
+                return bad(format!("alpha{k} must be ±90 degrees (spherical wrist)"));
+            }
+        }
+        for (name, v) in [("a4", l[4].a), ("a5", l[5].a), ("d5", l[4].d)] {
+            if v.abs() > tol::FAMILY_LENGTH {
+                return bad(format!("{name} must be 0 (spherical wrist)"));
+            }
+        }
+        if l[2].a.abs() < 1e-9 {
+            return bad("a2 (upper arm) must not be 0".into());
+        }
+        let s3 = l[3].alpha.signum();
+        let b = [l[3].a, -s3 * l[3].d];
+        let len_b = b[0].hypot(b[1]);
+        if len_b < 1e-9 {
+            return bad("the forearm (a3, d4) has zero length".into());
+        }
+        Ok(Geometry {
+            s0: c0.signum(),
+            a0: l[0].a,
+            d1: l[0].d,
+            s1: l[1].alpha.signum(),
+            a1: l[1].a,
+            lat: l[1].d + l[2].d,
+            a2: l[2].a,
+            b,
+            psi: b[1].atan2(b[0]),
+            len_b,
+            s3,
+            s4: l[4].alpha.signum(),
+            s5: l[5].alpha.signum(),
+            d6: l[5].d,
+        })
+    }
+
+    /// `u`: the wrist centre in frame 0, with Rx(α0) and Tx(a0) undone.
+    fn u_of(&self, wc: &Vector3<f64>) -> Vector3<f64> {
+        // Rx(α0)ᵀ with α0 ∈ {0, π} is diag(1, s0, s0).
+        Vector3::new(wc[0] - self.a0, self.s0 * wc[1], self.s0 * wc[2])
+    }
+
+    /// The wrist centre in the plane of axes 2–3 (frame "2 before Rz(θ2)"), given θ1.
+    fn planar(&self, u: &Vector3<f64>, th1: f64) -> [f64; 2] {
+        let (s, c) = th1.sin_cos();
+        // w1 = Rz(−θ1) u − d1 ẑ ; g = Rx(α1)ᵀ w1 − a1 x̂ with α1 = ±90°.
+        let w1 = Vector3::new(c * u[0] + s * u[1], -s * u[0] + c * u[1], u[2] - self.d1);
+        [w1[0] - self.a1, self.s1 * w1[2]]
+    }
+}
+
+/// Shift a joint value by turns into its limits, preferring (−π, π].
+fn fit_turn(v: f64, lim: [f64; 2]) -> Option<f64> {
+    let mut w = v.rem_euclid(TAU);
+    if w > PI {
+        w -= TAU;
+    }
+    [w, w + TAU, w - TAU]
+        .into_iter()
+        .find(|x| *x >= lim[0] && *x <= lim[1])
+}
+
+/// The turn-equivalent of `q` (joint by joint, ± whole turns, inside the limits) nearest
+/// to `reference`.
+pub fn nearest_turn(chain: &Chain, q: &Joints, reference: &Joints) -> Joints {
+    let mut out = *q;
+    for i in 0..6 {
+        let lim = chain.limits[i];
+        let k = ((reference[i] - q[i]) / TAU).round();
+        for cand in [
+            q[i] + k * TAU,
+            q[i] + (k - 1.0) * TAU,
+            q[i] + (k + 1.0) * TAU,
+        ] {
+            if cand >= lim[0]
+                && cand <= lim[1]
+                && (cand - reference[i]).abs() < (out[i] - reference[i]).abs() + 1e-15
+            {
+                out[i] = cand;
+            }
+        }
+    }
+    out
+}
+
+impl Chain {
+    /// The nearest member of the analytic family: α snapped to the nearest multiple of
+    /// 90°, β, a4, a5, d5 and compliances set to 0. Its IK seeds the numerical solver.
+    pub fn analytic_projection(&self) -> Chain {
+        let mut out = *self;
+        let quarter = FRAC_PI_2;
+        for (i, l) in self.links.iter().enumerate() {
+            let alpha = (l.alpha / quarter).round() * quarter;
+            let (a, d) = match i {
+                4 => (0.0, 0.0),
+                5 => (0.0, l.d),
+                _ => (l.a, l.d),
+            };
+            let mut nl = Link::new(alpha, a, 0.0, d);
+            nl.offset = l.offset;
+            nl.mass = l.mass;
+            nl.com = l.com;
+            out.links[i] = nl;
+        }
+        out.has_compliance = false;
+        out
+    }
+
+    /// Whether the analytic solver is exact for this chain (family member, no compliance).
+    pub fn is_analytic(&self) -> bool {
+        !self.has_compliance && Geometry::of(&self.links).is_ok()
+    }
+
+    /// The configuration flags of `q` (from the analytic projection's geometry).
+    pub fn configuration(&self, q: &Joints) -> Result<Config> {
+        let proj = self.analytic_projection();
+        let g = Geometry::of(&proj.links)?;
+        let th: [f64; 6] = std::array::from_fn(|i| q[i] + proj.links[i].offset);
+        let mut f = Frame::IDENTITY;
+        for i in 0..4 {
+            f = f * proj.links[i].transform(th[i]);
+        }
+        let u = g.u_of(&f.p);
+        let (s, c) = th[0].sin_cos();
+        let front = c * u[0] + s * u[1] >= 0.0;
+        let elbow_sin = (th[2] + g.psi).sin();
+        Ok(Config {
+            shoulder: if front {
+                Shoulder::Front
+            } else {
+                Shoulder::Back
+            },
+            elbow: elbow_of_sign(elbow_sin, &g),
+            wrist: if th[4].sin() >= 0.0 {
+                Wrist::NoFlip
+            } else {
+                Wrist::Flip
+            },
+        })
+    }
+
+    /// Analytic IK of a TCP pose in the world frame: every configuration inside the limits.
+    ///
+    /// Errors: [`CoreError::NotAnalytic`] if the chain is not a family member (use
+    /// [`Chain::ik`]), `Unreachable`, `Singular`, or `OutsideLimits`.
+    pub fn ik_analytic(&self, target: &Frame) -> Result<IkSolutions> {
+        check_frame(target)?;
+        if self.has_compliance {
+            return Err(CoreError::NotAnalytic {
+                reason: "the model has joint compliance".into(),
+            });
+        }
+        let raw = self.ik_analytic_raw(target)?;
+        let n = raw.len();
+        let mut out = IkSolutions::new();
+        for s in raw.iter() {
+            if let Some(q) = fit_limits(&s.q, &self.limits) {
+                out.push(IkSolution {
+                    q,
+                    config: s.config,
+                });
+            }
+        }
+        if out.is_empty() {
+            return Err(CoreError::OutsideLimits { n });
+        }
+        Ok(out)
+    }
+
+    /// Analytic solutions in θ − offset form, wrapped to (−π, π], before the limit check.
+    fn ik_analytic_raw(&self, target: &Frame) -> Result<IkSolutions> {
+        let g = Geometry::of(&self.links)?;
+        let t06 = self.base.inverse() * *target * self.tool.inverse();
+        let z6 = t06.r.column(2).into_owned();
+        let wc = t06.p - z6 * g.d6;
+        let u = g.u_of(&wc);
+        let r = u[0].hypot(u[1]);
+        let k = g.lat / g.s1;
+        if r < tol::SHOULDER_MM {
+            return Err(CoreError::Singular { kind: "shoulder" });
+        }
+        if k.abs() > r {
+            return Err(CoreError::Unreachable {
+                reason: format!(
+                    "wrist centre {:.3} mm from axis 1, inside the lateral offset {:.3} mm",
+                    r,
+                    k.abs()
+                ),
+            });
+        }
+        let phi = u[1].atan2(u[0]);
+        let asn = (k / r).asin();
+        let mut out = IkSolutions::new();
+        let mut first_err = None;
+        for (shoulder, th1) in [
+            (Shoulder::Front, phi + asn),
+            (Shoulder::Back, phi + PI - asn),
+        ] {
+            let p = g.planar(&u, th1);
+            let rr = p[0] * p[0] + p[1] * p[1];
+            let dd = (rr - g.a2 * g.a2 - g.len_b * g.len_b) / (2.0 * g.a2 * g.len_b);
+            if dd.abs() > 1.0 {
+                first_err.get_or_insert(CoreError::Unreachable {
+                    reason: format!(
+                        "wrist centre {:.3} mm from axis 2, outside the arm's range",
+                        rr.sqrt()
+                    ),
+                });
+                continue;
+            }
+            if dd.abs() > 1.0 - tol::ELBOW {
+                first_err.get_or_insert(CoreError::Singular { kind: "elbow" });
+                continue;
+            }
+            let acs = dd.acos();
+            for sign in [1.0, -1.0] {
+                let th3 = -g.psi + sign * acs;
+                let (s3, c3) = th3.sin_cos();
+                let qx = g.a2 + c3 * g.b[0] - s3 * g.b[1];
+                let qy = s3 * g.b[0] + c3 * g.b[1];
+                let th2 = p[1].atan2(p[0]) - qy.atan2(qx);
+                let elbow = elbow_of_sign(sign, &g);
+                // Orientation of frame 3, then the wrist.
+                let r03 = self.links[0].transform(th1).r
+                    * self.links[1].transform(th2).r
+                    * self.links[2].transform(th3).r;
+                // M = Rx(α3)ᵀ R03ᵀ R06 = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6).
+                let m = self.links[3].r_ab.transpose() * r03.transpose() * t06.r;
+                let (mx, my, mz) = (m[(0, 2)], m[(1, 2)], m[(2, 2)]);
+                let s5abs = mx.hypot(my);
+                if s5abs < tol::WRIST {
+                    first_err.get_or_insert(CoreError::Singular { kind: "wrist" });
+                    continue;
+                }
+                let c5 = -g.s4 * g.s5 * mz;
+                for (wrist, sg) in [(Wrist::NoFlip, 1.0), (Wrist::Flip, -1.0)] {
+                    let th5 = (sg * s5abs).atan2(c5);
+                    let th4 = (g.s5 * sg * my).atan2(g.s5 * sg * mx);
+                    let th6 = (-g.s4 * sg * m[(2, 1)]).atan2(g.s4 * sg * m[(2, 0)]);
+                    let th = [th1, th2, th3, th4, th5, th6];
+                    let q = std::array::from_fn(|i| wrap_pi(th[i] - self.links[i].offset));
+                    out.push(IkSolution {
+                        q,
+                        config: Config {
+                            shoulder,
+                            elbow,
+                            wrist,
+                        },
+                    });
+                }
+            }
+        }
+        if out.is_empty() {
+            return Err(first_err.unwrap_or(CoreError::Unreachable {
+                reason: "no branch has a solution".into(),
+            }));
+        }
+        Ok(out)
+    }
+
+    /// IK of a TCP pose in the world frame for any model: analytic where it is exact,
+    /// otherwise damped Newton on the full model from every analytic seed of the
+    /// projection. Solutions are inside the limits, one per configuration.
+    pub fn ik(&self, target: &Frame) -> Result<IkSolutions> {
+        check_frame(target)?;
+        if self.is_analytic() {
+            return self.ik_analytic(target);
+        }
+        let proj = self.analytic_projection();
+        let seeds = proj.ik_analytic_raw(target)?;
+        let mut ws = Workspace::new();
+        let mut out = IkSolutions::new();
+        let mut last_err = None;
+        for s in seeds.iter() {
+            match self.ik_numeric(target, &s.q, &mut ws) {
+                Ok(q) => match fit_limits(&q, &self.limits) {
+                    Some(q) => {
+                        let dup = out
+                            .iter()
+                            .any(|o| o.q.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-8));
+                        if !dup {
+                            out.push(IkSolution {
+                                q,
+                                config: s.config,
+                            });
+                        }
+                    }
+                    None => {
+                        last_err.get_or_insert(CoreError::OutsideLimits { n: seeds.len() });
+                    }
+                },
+                Err(e) => {
+                    last_err.get_or_insert(e);
+                }
+            }
+        }
+        if out.is_empty() {
+            return Err(last_err.unwrap_or(CoreError::OutsideLimits { n: seeds.len() }));
+        }
+        Ok(out)
+    }
+
+    /// Damped Newton (Levenberg–Marquardt) on the full model, compliance included, from
+    /// `seed` (rad). Converges to 1e-11 mm / 1e-13 rad or fails with `NoConvergence`.
+    ///
+    /// The Jacobian is the geometric one of the deflected chain; it leaves out the small
+    /// change of the deflection c·τ(q) with q, which slows convergence only slightly
+    /// (the step is always checked against the full model).
+    pub fn ik_numeric(&self, target: &Frame, seed: &Joints, ws: &mut Workspace) -> Result<Joints> {
+        check_frame(target)?;
+        // Weight of rotation errors against position errors: a characteristic length, mm.
+        const L: f64 = 500.0;
+        const MAX_ITER: usize = 100;
+        let residual = |ws: &Workspace| -> (Vector6<f64>, f64, f64) {
+            let dp = target.p - ws.tcp.p;
+            let dr = rotation_log(&(target.r * ws.tcp.r.transpose()));
+            let e = Vector6::new(dp[0], dp[1], dp[2], L * dr[0], L * dr[1], L * dr[2]);
+            (e, dp.norm(), dr.norm())
+        };
+        let mut q = *seed;
+        self.fk(&q, ws);
+        let (mut e, mut ep, mut er) = residual(ws);
+        let mut lambda = 1e-9;
+        for _ in 0..MAX_ITER {
+            if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
+                return Ok(q);
+            }
+            let mut j = self.geometric_jacobian(ws);
+            for c in 0..6 {
+                for r in 3..6 {
+                    j[(r, c)] *= L;
+                }
+            }
+            let jt = j.transpose();
+            let jtj = jt * j;
+            let g = jt * e;
+            let cost = e.norm_squared();
+            let mut improved = false;
+            for _ in 0..12 {
+                let a: Matrix6<f64> = jtj + Matrix6::identity() * (lambda * (1.0 + jtj.trace()));
+                let Some(dq) = a.cholesky().map(|ch| ch.solve(&g)) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let mut qn = q;
+                for i in 0..6 {
+                    qn[i] += dq[i];
+                }
+                self.fk(&qn, ws);
+                let (en, epn, ern) = residual(ws);
+                if en.norm_squared() < cost || (epn < tol::NUM_POS_MM && ern < tol::NUM_ROT_RAD) {
+                    q = qn;
+                    e = en;
+                    ep = epn;
+                    er = ern;
+                    lambda = (lambda * 0.1).max(1e-15);
+                    improved = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                // Restore the workspace to q for the caller, then give up.
+                self.fk(&q, ws);
+                break;
+            }
+        }
+        if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
+            return Ok(q);
+        }
+        Err(CoreError::NoConvergence {
+            iterations: MAX_ITER,
+            position_mm: ep,
+            rotation_rad: er,
+        })
+    }
+}
+
+fn elbow_of_sign(sign: f64, g: &Geometry) -> Elbow {
+    // For the KR AGILUS (α1 = +90°, α3 = +90°) the home pose (0, −90°, 90°, 0, 0, 0) has
+    // θ3 + ψ > 0; orient the flag by the family's signs so it means the same elsewhere.
+    let orient = g.s1 * g.s3;
+    if sign * orient >= 0.0 {
+        Elbow::Up
+    } else {
+        Elbow::Down
+    }
+}
+
+fn wrap_pi(v: f64) -> f64 {
+    let mut w = v.rem_euclid(TAU);
+    if w > PI {
+        w -= TAU;
+    }
+    w
+}
+
+fn fit_limits(q: &Joints, limits: &[[f64; 2]; 6]) -> Option<Joints> {
+    let mut out = [0.0; 6];
+    for i in 0..6 {
+        out[i] = fit_turn(q[i], limits[i])?;
+    }
+    Some(out)
+}
+
+fn check_frame(t: &Frame) -> Result<()> {
+    if t.r.iter().chain(t.p.iter()).all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(CoreError::NotFinite {
+            what: "IK target pose".into(),
+            value: f64::NAN,
+        })
+    }
+}

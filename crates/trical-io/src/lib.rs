@@ -1,0 +1,9 @@
+//! trical-io: everything that touches the world outside the maths.
+//!
+//! For now: reading model files with the path in every error, and writing files whole or
+//! not at all. The cell drivers (Sylvac indicators, KUKAVARPROXY, the campaign runner and
+//! the simulated cell) will live here too.
+
+pub mod files;
+
+pub use files::{IoError, read_robot, write_atomic};
