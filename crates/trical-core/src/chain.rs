@@ -106,6 +106,10 @@ pub struct Chain {
     pub base: Frame,
     /// Flange F6 → TCP.
     pub tool: Frame,
+    /// The base frame's ZYX angles (alpha, beta, gamma), rad.
+    pub base_zyx: [f64; 3],
+    /// The tool frame's ZYX angles, rad.
+    pub tool_zyx: [f64; 3],
     /// Payload mass, kg.
     pub payload_mass: f64,
     /// Payload centre of mass in F6, mm.
@@ -169,22 +173,16 @@ impl Chain {
             link.com = Vector3::from(j.com_mm);
             link
         });
-        let frame = |f: &crate::model::FrameSpec| {
-            Frame::from_xyz_zyx(
-                f.xyz_mm,
-                [
-                    f.zyx_deg[0].to_radians(),
-                    f.zyx_deg[1].to_radians(),
-                    f.zyx_deg[2].to_radians(),
-                ],
-            )
-        };
+        let zyx = |f: &crate::model::FrameSpec| f.zyx_deg.map(f64::to_radians);
+        let frame = |f: &crate::model::FrameSpec| Frame::from_xyz_zyx(f.xyz_mm, zyx(f));
         let up = Vector3::from(model.gravity.world_up);
         let up = up / up.norm();
         Chain {
             links,
             base: frame(&model.base),
             tool: frame(&model.tool),
+            base_zyx: zyx(&model.base),
+            tool_zyx: zyx(&model.tool),
             payload_mass: model.payload.mass_kg,
             payload_com: Vector3::from(model.payload.com_mm),
             up_g: up * STANDARD_GRAVITY,

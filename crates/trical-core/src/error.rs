@@ -71,6 +71,42 @@ pub enum CoreError {
         /// Remaining rotation error, rad.
         rotation_rad: f64,
     },
+    /// A measurement names a ball the artifact does not have.
+    #[error("unknown ball {id}: the artifact has no ball with that id")]
+    UnknownBall {
+        /// The id given.
+        id: u32,
+    },
+    /// The data leave parameters undetermined.
+    #[error("rank-deficient identification: the measurements do not determine {}; remove them from [identify], add poses that move them, or ask for a truncated-SVD solution", .unidentifiable.join(" + "))]
+    RankDeficient {
+        /// The parameters in the unobservable direction(s), largest share first.
+        unidentifiable: Vec<String>,
+    },
+    /// Fewer equations than parameters.
+    #[error(
+        "too few measurements: {equations} equations for {parameters} parameters (each pose gives 3)"
+    )]
+    TooFewMeasurements {
+        /// Equations available (3 per measurement).
+        equations: usize,
+        /// Parameters asked for.
+        parameters: usize,
+    },
+    /// An invalid option value.
+    #[error("invalid option `{name}`: {reason}")]
+    InvalidOption {
+        /// The option.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// A linear-algebra routine failed (should not happen on finite data).
+    #[error("linear algebra failed: {what}")]
+    Numerical {
+        /// Which routine.
+        what: String,
+    },
 }
 
 /// Result alias for trical-core.

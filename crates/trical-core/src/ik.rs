@@ -22,6 +22,7 @@ use nalgebra::{Matrix6, Vector3, Vector6};
 use crate::chain::{Chain, Joints, Link, Workspace};
 use crate::error::{CoreError, Result};
 use crate::frame::{Frame, rotation_log};
+use crate::jacobian::JacobianWorkspace;
 
 /// Shoulder configuration: the wrist centre in front of axis 1 or behind it (overhead).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -88,10 +89,14 @@ pub struct IkSolution {
     pub config: Config,
 }
 
-/// Up to eight solutions, stored inline (no allocation).
+/// Most solutions a target can have here: 8 configurations for the analytic family; a
+/// calibrated wrist (a4, a5 ≠ 0) can have a few more close to its singularity.
+pub const MAX_SOLUTIONS: usize = 16;
+
+/// Up to [`MAX_SOLUTIONS`] solutions, stored inline (no allocation).
 #[derive(Debug, Clone, Copy)]
 pub struct IkSolutions {
-    sols: [IkSolution; 8],
+    sols: [IkSolution; MAX_SOLUTIONS],
     n: usize,
 }
 
@@ -106,13 +111,13 @@ impl IkSolutions {
             },
         };
         Self {
-            sols: [empty; 8],
+            sols: [empty; MAX_SOLUTIONS],
             n: 0,
         }
     }
 
     fn push(&mut self, s: IkSolution) {
-        if self.n < 8 {
+        if self.n < MAX_SOLUTIONS {
             self.sols[self.n] = s;
             self.n += 1;
         }
@@ -360,7 +365,7 @@ impl Chain {
                 reason: "the model has joint compliance".into(),
             });
         }
-        let raw = self.ik_analytic_raw(target)?;
+        let raw = self.ik_analytic_raw(target, false)?;
         let n = raw.len();
         let mut out = IkSolutions::new();
         for s in raw.iter() {
@@ -378,7 +383,12 @@ impl Chain {
     }
 
     /// Analytic solutions in θ − offset form, wrapped to (−π, π], before the limit check.
-    fn ik_analytic_raw(&self, target: &Frame) -> Result<IkSolutions> {
+    ///
+    /// `seeding`: the solutions only seed the numerical solver on a nearby (calibrated)
+    /// model, which may reach what its projection cannot: a stretched elbow slightly out of
+    /// reach is clamped to the boundary, and singular branches give a representative seed
+    /// instead of an error.
+    fn ik_analytic_raw(&self, target: &Frame, seeding: bool) -> Result<IkSolutions> {
         let g = Geometry::of(&self.links)?;
         let t06 = self.base.inverse() * *target * self.tool.inverse();
         let z6 = t06.r.column(2).into_owned();
@@ -386,7 +396,7 @@ impl Chain {
         let u = g.u_of(&wc);
         let r = u[0].hypot(u[1]);
         let k = g.lat / g.s1;
-        if r < tol::SHOULDER_MM {
+        if r < tol::SHOULDER_MM && !seeding {
             return Err(CoreError::Singular { kind: "shoulder" });
         }
         if k.abs() > r {
@@ -399,7 +409,7 @@ impl Chain {
             });
         }
         let phi = u[1].atan2(u[0]);
-        let asn = (k / r).asin();
+        let asn = (k / r.max(k.abs())).clamp(-1.0, 1.0).asin();
         let mut out = IkSolutions::new();
         let mut first_err = None;
         for (shoulder, th1) in [
@@ -408,7 +418,10 @@ impl Chain {
         ] {
             let p = g.planar(&u, th1);
             let rr = p[0] * p[0] + p[1] * p[1];
-            let dd = (rr - g.a2 * g.a2 - g.len_b * g.len_b) / (2.0 * g.a2 * g.len_b);
+            let mut dd = (rr - g.a2 * g.a2 - g.len_b * g.len_b) / (2.0 * g.a2 * g.len_b);
+            if seeding && dd.abs() <= 1.05 {
+                dd = dd.clamp(-1.0, 1.0);
+            }
             if dd.abs() > 1.0 {
                 first_err.get_or_insert(CoreError::Unreachable {
                     reason: format!(
@@ -418,11 +431,17 @@ impl Chain {
                 });
                 continue;
             }
-            if dd.abs() > 1.0 - tol::ELBOW {
+            if dd.abs() > 1.0 - tol::ELBOW && !seeding {
                 first_err.get_or_insert(CoreError::Singular { kind: "elbow" });
                 continue;
             }
-            let acs = dd.acos();
+            // Seeds on either side of a stretched elbow start apart, so that Newton finds
+            // both branches of the calibrated arm.
+            let acs = if seeding {
+                dd.acos().max(SEED_SPLIT)
+            } else {
+                dd.acos()
+            };
             for sign in [1.0, -1.0] {
                 let th3 = -g.psi + sign * acs;
                 let (s3, c3) = th3.sin_cos();
@@ -438,13 +457,20 @@ impl Chain {
                 let m = self.links[3].r_ab.transpose() * r03.transpose() * t06.r;
                 let (mx, my, mz) = (m[(0, 2)], m[(1, 2)], m[(2, 2)]);
                 let s5abs = mx.hypot(my);
-                if s5abs < tol::WRIST {
+                if s5abs < tol::WRIST && !seeding {
                     first_err.get_or_insert(CoreError::Singular { kind: "wrist" });
                     continue;
                 }
                 let c5 = -g.s4 * g.s5 * mz;
                 for (wrist, sg) in [(Wrist::NoFlip, 1.0), (Wrist::Flip, -1.0)] {
-                    let th5 = (sg * s5abs).atan2(c5);
+                    let mut th5 = (sg * s5abs).atan2(c5);
+                    if seeding && th5.sin().abs() < SEED_SPLIT {
+                        th5 = if c5 >= 0.0 {
+                            sg * SEED_SPLIT
+                        } else {
+                            sg * (PI - SEED_SPLIT)
+                        };
+                    }
                     let th4 = (g.s5 * sg * my).atan2(g.s5 * sg * mx);
                     let th6 = (-g.s4 * sg * m[(2, 1)]).atan2(g.s4 * sg * m[(2, 0)]);
                     let th = [th1, th2, th3, th4, th5, th6];
@@ -470,37 +496,53 @@ impl Chain {
 
     /// IK of a TCP pose in the world frame for any model: analytic where it is exact,
     /// otherwise damped Newton on the full model from every analytic seed of the
-    /// projection. Solutions are inside the limits, one per configuration.
+    /// projection. Solutions are inside the limits: one per configuration, and near the
+    /// wrist singularity of a calibrated model every distinct one found (up to
+    /// [`MAX_SOLUTIONS`]).
     pub fn ik(&self, target: &Frame) -> Result<IkSolutions> {
         check_frame(target)?;
         if self.is_analytic() {
             return self.ik_analytic(target);
         }
         let proj = self.analytic_projection();
-        let seeds = proj.ik_analytic_raw(target)?;
-        let mut ws = Workspace::new();
+        let seeds = proj.ik_analytic_raw(target, true)?;
+        let mut jw = JacobianWorkspace::new();
         let mut out = IkSolutions::new();
         let mut last_err = None;
         for s in seeds.iter() {
-            match self.ik_numeric(target, &s.q, &mut ws) {
-                Ok(q) => match fit_limits(&q, &self.limits) {
-                    Some(q) => {
-                        let dup = out
-                            .iter()
-                            .any(|o| o.q.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-8));
-                        if !dup {
-                            out.push(IkSolution {
-                                q,
-                                config: s.config,
+            // Near the wrist singularity only θ4 + θ6 is well defined, and a calibrated
+            // (not quite spherical) wrist has several solutions there: seed the split at
+            // several angles so that Newton finds each.
+            let near_wrist = (s.q[4] + self.links[4].offset).sin().abs() < WRIST_SEED_ZONE;
+            let splits = if near_wrist { WRIST_SPLITS } else { 1 };
+            for k in 0..splits {
+                let shift = TAU * k as f64 / splits as f64;
+                let mut seed = s.q;
+                seed[3] += shift;
+                seed[5] -= shift * (self.links[4].alpha.signum() * self.links[5].alpha.signum());
+                match self.ik_numeric(target, &seed, &mut jw) {
+                    Ok(q) => match fit_limits(&q, &self.limits) {
+                        Some(q) => {
+                            // Newton may slide into a neighbouring branch near a boundary:
+                            // the flags are those of where it converged.
+                            let config = self.configuration(&q)?;
+                            let known = out.iter().any(|o| {
+                                o.q.iter().zip(&q).all(|(a, b)| {
+                                    let d = (a - b).rem_euclid(TAU);
+                                    d.min(TAU - d) < 1e-7
+                                })
                             });
+                            if !known {
+                                out.push(IkSolution { q, config });
+                            }
                         }
+                        None => {
+                            last_err.get_or_insert(CoreError::OutsideLimits { n: seeds.len() });
+                        }
+                    },
+                    Err(e) => {
+                        last_err.get_or_insert(e);
                     }
-                    None => {
-                        last_err.get_or_insert(CoreError::OutsideLimits { n: seeds.len() });
-                    }
-                },
-                Err(e) => {
-                    last_err.get_or_insert(e);
                 }
             }
         }
@@ -513,10 +555,14 @@ impl Chain {
     /// Damped Newton (Levenberg–Marquardt) on the full model, compliance included, from
     /// `seed` (rad). Converges to 1e-11 mm / 1e-13 rad or fails with `NoConvergence`.
     ///
-    /// The Jacobian is the geometric one of the deflected chain; it leaves out the small
-    /// change of the deflection c·τ(q) with q, which slows convergence only slightly
-    /// (the step is always checked against the full model).
-    pub fn ik_numeric(&self, target: &Frame, seed: &Joints, ws: &mut Workspace) -> Result<Joints> {
+    /// The Jacobian is that of the full model ([`Chain::joint_jacobian`], the deflection's
+    /// change with q included), so convergence stays quadratic near singularities.
+    pub fn ik_numeric(
+        &self,
+        target: &Frame,
+        seed: &Joints,
+        jw: &mut JacobianWorkspace,
+    ) -> Result<Joints> {
         check_frame(target)?;
         // Weight of rotation errors against position errors: a characteristic length, mm.
         const L: f64 = 500.0;
@@ -528,14 +574,14 @@ impl Chain {
             (e, dp.norm(), dr.norm())
         };
         let mut q = *seed;
-        self.fk(&q, ws);
-        let (mut e, mut ep, mut er) = residual(ws);
+        self.fk(&q, &mut jw.fk);
+        let (mut e, mut ep, mut er) = residual(&jw.fk);
         let mut lambda = 1e-9;
         for _ in 0..MAX_ITER {
             if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
                 return Ok(q);
             }
-            let mut j = self.geometric_jacobian(ws);
+            let mut j = self.joint_jacobian(&q, jw);
             for c in 0..6 {
                 for r in 3..6 {
                     j[(r, c)] *= L;
@@ -556,8 +602,8 @@ impl Chain {
                 for i in 0..6 {
                     qn[i] += dq[i];
                 }
-                self.fk(&qn, ws);
-                let (en, epn, ern) = residual(ws);
+                self.fk(&qn, &mut jw.fk);
+                let (en, epn, ern) = residual(&jw.fk);
                 if en.norm_squared() < cost || (epn < tol::NUM_POS_MM && ern < tol::NUM_ROT_RAD) {
                     q = qn;
                     e = en;
@@ -571,7 +617,7 @@ impl Chain {
             }
             if !improved {
                 // Restore the workspace to q for the caller, then give up.
-                self.fk(&q, ws);
+                self.fk(&q, &mut jw.fk);
                 break;
             }
         }
@@ -585,6 +631,14 @@ impl Chain {
         })
     }
 }
+
+/// |sin θ5| of a seed below which the wrist counts as near-singular for seeding.
+const WRIST_SEED_ZONE: f64 = 0.05;
+/// How many θ4/θ6 splits are tried from a near-singular seed.
+const WRIST_SPLITS: usize = 8;
+
+/// How far (rad) seeds of two branches are pushed apart at a branch boundary.
+const SEED_SPLIT: f64 = 0.02;
 
 fn elbow_of_sign(sign: f64, g: &Geometry) -> Elbow {
     // For the KR AGILUS (α1 = +90°, α3 = +90°) the home pose (0, −90°, 90°, 0, 0, 0) has

@@ -1,15 +1,25 @@
 #![doc = include_str!("../README.md")]
 
+pub mod artifact;
 pub mod chain;
 pub mod error;
 pub mod frame;
+pub mod identify;
 pub mod ik;
+pub mod jacobian;
 pub mod model;
+pub mod observability;
+pub mod observation;
 pub mod params;
+pub mod sim;
 
+pub use artifact::{Artifact, Ball};
 pub use chain::{Chain, Joints, Link, Workspace};
 pub use error::{CoreError, Result};
 pub use frame::Frame;
+pub use identify::{Estimate, Identification, IdentifyOptions, identify};
 pub use ik::{Config, Elbow, IkSolution, IkSolutions, Shoulder, Wrist};
 pub use model::{FrameSpec, Gravity, Identify, Joint, Payload, RobotModel};
+pub use observability::Observability;
+pub use observation::{BallMeasurement, Observation, PointMeasurement, Source};
 pub use params::{ParamId, ParamKind, Unit};

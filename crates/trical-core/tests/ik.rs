@@ -89,26 +89,31 @@ fn numerical_ik_converges_on_the_calibrated_model() {
     assert!(!chain.is_analytic());
     let mut ws = Workspace::new();
     let mut rng = common::rng(12);
-    let mut found_known = 0;
-    for _ in 0..300 {
-        let q = common::random_q(&chain, &mut rng, 0.05);
-        if q[4].abs() < 0.05 {
+    for _ in 0..2000 {
+        let q = common::random_q(&chain, &mut rng, 0.01);
+        let target = chain.fk(&q, &mut ws);
+        // The wrist centre this close to axis 1 is the shoulder singularity.
+        let wc = ws.frames[4].p - chain.base.p;
+        if wc.x.hypot(wc.y) < 1.0 || q[4].abs() < 1e-3 {
             continue;
         }
-        let target = chain.fk(&q, &mut ws);
         let sols = chain.ik(&target).unwrap_or_else(|e| panic!("q {q:?}: {e}"));
         for s in sols.iter() {
             let (dp, dr) = chain.fk(&s.q, &mut ws).distance(&target);
             assert!(dp < 1e-9 && dr < 1e-9, "{dp} {dr}");
+            assert_eq!(chain.configuration(&s.q).unwrap(), s.config);
         }
-        if sols
-            .iter()
-            .any(|s| s.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)))
-        {
-            found_known += 1;
-        }
+        // The configuration of q is found, and it is q (up to whole turns).
+        let config = chain.configuration(&q).unwrap();
+        let s = sols
+            .with_config(config)
+            .unwrap_or_else(|| panic!("configuration {config} of {q:?} not among the solutions"));
+        assert!(
+            s.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)),
+            "{:?} vs {q:?}",
+            s.q
+        );
     }
-    assert!(found_known > 250, "{found_known}");
 }
 
 #[test]

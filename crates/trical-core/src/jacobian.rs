@@ -1,0 +1,286 @@
+//! The identification Jacobian: derivatives of the predicted point `T_world_tcp(q)·r` with
+//! respect to every model parameter, analytically.
+//!
+//! Every parameter is an elementary motion somewhere in the chain
+//! `B · Π Rx(α) Tx(a) Ry(β) Rz(θ) Tz(d) · Tool`: a rotation about a known axis through a
+//! known point, or a translation along a known axis, of everything after it. A rotation ω
+//! through o moves the point P by `ω × (P − o)`, a translation v by `v`.
+//!
+//! Compliance makes θ_j = q_j + offset_j + c_j·τ_j(ρ), and τ depends on the geometry: a
+//! geometric parameter also turns every compliant joint by `c_j·∂τ_j/∂ρ`. That term is
+//! computed exactly from the undeflected chain (where τ is evaluated): the same motion
+//! applied to the link frames and centres of mass it moves, in closed form below. The
+//! derivative with respect to c_j itself is `τ_j · ∂P/∂θ_j`.
+//!
+//! Units inside: mm per mm, mm per rad, mm per (rad/N·m).
+
+use nalgebra::Vector3;
+
+use crate::chain::{Chain, Joints, Workspace};
+use crate::frame::Frame;
+use crate::params::{ParamId, ParamKind};
+
+/// Scratch space of the Jacobian (a FK workspace plus the undeflected frames).
+#[derive(Debug, Clone, Copy)]
+pub struct JacobianWorkspace {
+    /// The deflected evaluation (frames, τ, θ).
+    pub fk: Workspace,
+    rigid: [Frame; 7],
+    /// Σ_{k ≥ j} m_k c_k (world, kg·mm) for j = 1..6 (index j − 1), payload in link 6.
+    mass_moment: [Vector3<f64>; 6],
+    /// Σ_{k ≥ j} m_k, kg.
+    mass_sum: [f64; 6],
+}
+
+impl Default for JacobianWorkspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl JacobianWorkspace {
+    /// A fresh workspace.
+    pub fn new() -> Self {
+        Self {
+            fk: Workspace::new(),
+            rigid: [Frame::IDENTITY; 7],
+            mass_moment: [Vector3::zeros(); 6],
+            mass_sum: [0.0; 6],
+        }
+    }
+}
+
+/// An elementary motion of part of the chain.
+#[derive(Clone, Copy)]
+enum Motion {
+    /// Rotation about unit axis `w` through point `o`.
+    Rot { w: Vector3<f64>, o: Vector3<f64> },
+    /// Translation along unit axis `v`.
+    Trans { v: Vector3<f64> },
+}
+
+impl Motion {
+    #[inline]
+    fn moves(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Motion::Rot { w, o } => w.cross(&(p - o)),
+            Motion::Trans { v } => *v,
+        }
+    }
+}
+
+/// The motion of parameter `p` in a chain whose frames (world) are `f`, and the first
+/// link it moves (1..=6; 1 for the base: every link; 7 for the tool: none).
+fn motion_of(chain: &Chain, f: &[Frame; 7], tool_world: &Frame, p: ParamId) -> (Motion, usize) {
+    let col = |fr: &Frame, k: usize| fr.r.column(k).into_owned();
+    match p.kind() {
+        ParamKind::Alpha(j) => (
+            Motion::Rot {
+                w: col(&f[j], 0),
+                o: f[j].p,
+            },
+            j + 1,
+        ),
+        ParamKind::A(j) => (Motion::Trans { v: col(&f[j], 0) }, j + 1),
+        ParamKind::Beta(j) => {
+            let (s, c) = chain.links[j].alpha.sin_cos();
+            let w = f[j].r * Vector3::new(0.0, c, s);
+            let o = f[j].p + col(&f[j], 0) * chain.links[j].a;
+            (Motion::Rot { w, o }, j + 1)
+        }
+        ParamKind::Theta(j) | ParamKind::C(j) => (
+            Motion::Rot {
+                w: col(&f[j + 1], 2),
+                o: f[j + 1].p,
+            },
+            j + 1,
+        ),
+        ParamKind::D(j) => (
+            Motion::Trans {
+                v: col(&f[j + 1], 2),
+            },
+            j + 1,
+        ),
+        ParamKind::Base(k) => {
+            let b = &f[0];
+            let m = match k {
+                0..=2 => {
+                    let mut v = Vector3::zeros();
+                    v[k] = 1.0;
+                    Motion::Trans { v }
+                }
+                3 => Motion::Rot {
+                    w: Vector3::z(),
+                    o: b.p,
+                },
+                4 => {
+                    let (s, c) = chain.base_zyx[0].sin_cos();
+                    Motion::Rot {
+                        w: Vector3::new(-s, c, 0.0),
+                        o: b.p,
+                    }
+                }
+                _ => Motion::Rot {
+                    w: col(b, 0),
+                    o: b.p,
+                },
+            };
+            (m, 1)
+        }
+        ParamKind::Tool(k) => {
+            let f6 = &f[6];
+            let m = match k {
+                0..=2 => Motion::Trans { v: col(f6, k) },
+                3 => Motion::Rot {
+                    w: col(f6, 2),
+                    o: tool_world.p,
+                },
+                4 => {
+                    let (s, c) = chain.tool_zyx[0].sin_cos();
+                    Motion::Rot {
+                        w: f6.r * Vector3::new(-s, c, 0.0),
+                        o: tool_world.p,
+                    }
+                }
+                _ => Motion::Rot {
+                    w: col(tool_world, 0),
+                    o: tool_world.p,
+                },
+            };
+            (m, 7)
+        }
+    }
+}
+
+impl Chain {
+    /// The predicted world point `T_world_tcp(q)·r` (mm) and its derivative with respect to
+    /// each parameter of `params` (internal units), written to `out[k]`. Allocation-free.
+    ///
+    /// `out` must have `params.len()` entries.
+    pub fn point_jacobian(
+        &self,
+        q: &Joints,
+        r: &Vector3<f64>,
+        params: &[ParamId],
+        jw: &mut JacobianWorkspace,
+        out: &mut [[f64; 3]],
+    ) -> Vector3<f64> {
+        debug_assert_eq!(out.len(), params.len());
+        // Undeflected frames (τ lives there), then the deflected evaluation.
+        if self.has_compliance {
+            self.holding_torques(q, &mut jw.fk);
+            jw.rigid = jw.fk.frames;
+            self.prepare_mass_moments(jw);
+        }
+        let tcp = self.fk(q, &mut jw.fk);
+        let p = tcp.transform_point(r);
+        let d = &jw.fk.frames;
+        let tool_world = d[6] * self.tool;
+        // ∂P/∂θ_j on the deflected chain.
+        let dp_dtheta: [Vector3<f64>; 6] = std::array::from_fn(|j| {
+            let f = &d[j + 1];
+            f.r.column(2).cross(&(p - f.p))
+        });
+        for (k, &param) in params.iter().enumerate() {
+            let mut col = match param.kind() {
+                ParamKind::C(j) => dp_dtheta[j] * jw.fk.tau[j],
+                _ => {
+                    let (m, _) = motion_of(self, d, &tool_world, param);
+                    m.moves(&p)
+                }
+            };
+            if self.has_compliance && !matches!(param.kind(), ParamKind::C(_) | ParamKind::Tool(_))
+            {
+                let (m, first) = motion_of(self, &jw.rigid, &(jw.rigid[6] * self.tool), param);
+                let dtau = self.torque_derivative(jw, &m, first);
+                for j in 0..6 {
+                    let c = self.links[j].compliance;
+                    if c != 0.0 {
+                        col += dp_dtheta[j] * (c * dtau[j]);
+                    }
+                }
+            }
+            out[k] = [col[0], col[1], col[2]];
+        }
+        p
+    }
+
+    /// Suffix sums of mass and mass moment over the undeflected frames in `jw.rigid`.
+    fn prepare_mass_moments(&self, jw: &mut JacobianWorkspace) {
+        let f = &jw.rigid;
+        let mut s = f[6].transform_point(&self.payload_com) * self.payload_mass;
+        let mut m = self.payload_mass;
+        for i in (0..6).rev() {
+            let l = &self.links[i];
+            s += f[i + 1].transform_point(&l.com) * l.mass;
+            m += l.mass;
+            jw.mass_moment[i] = s;
+            jw.mass_sum[i] = m;
+        }
+    }
+
+    /// ∂τ_j (N·m per unit motion) when `motion` moves links `first..=6` of the undeflected
+    /// chain: joints that move along turn with it, joints before it see their load move.
+    fn torque_derivative(&self, jw: &JacobianWorkspace, motion: &Motion, first: usize) -> [f64; 6] {
+        let g = self.up_g;
+        let mut out = [0.0; 6];
+        if first > 6 {
+            return out;
+        }
+        for j in 1..=6 {
+            let f = &jw.rigid[j];
+            let z = f.r.column(2).into_owned();
+            let v = match motion {
+                Motion::Rot { w, o } => {
+                    if j >= first {
+                        // G_j = Σ_{k≥j} m_k (c_k − o_j); τ_j = z_j·(G_j × g).
+                        let gj = jw.mass_moment[j - 1] - f.p * jw.mass_sum[j - 1];
+                        w.cross(&z).dot(&gj.cross(&g)) + z.dot(&(gj * w.dot(&g) - w * gj.dot(&g)))
+                    } else {
+                        let h = jw.mass_moment[first - 1] - o * jw.mass_sum[first - 1];
+                        z.dot(&(h * w.dot(&g) - w * h.dot(&g)))
+                    }
+                }
+                Motion::Trans { v } => {
+                    if j >= first {
+                        0.0
+                    } else {
+                        z.dot(&v.cross(&g)) * jw.mass_sum[first - 1]
+                    }
+                }
+            };
+            out[j - 1] = v * 1e-3;
+        }
+        out
+    }
+}
+
+impl Chain {
+    /// The 6×6 Jacobian of the TCP twist (rows: linear mm/rad, then angular rad/rad, world
+    /// frame) with respect to the joint readings q, compliance included:
+    /// `J_geo(θ) · (I + C ∂τ/∂q)`, since θ = q + offset + C τ(q). Evaluates FK into `jw.fk`.
+    ///
+    /// Near a singularity the small coupling term matters: without it a Newton iteration
+    /// converges only linearly, at a rate the near-singular J amplifies.
+    pub fn joint_jacobian(&self, q: &Joints, jw: &mut JacobianWorkspace) -> nalgebra::Matrix6<f64> {
+        let mut coupling = nalgebra::Matrix6::<f64>::identity();
+        if self.has_compliance {
+            self.holding_torques(q, &mut jw.fk);
+            jw.rigid = jw.fk.frames;
+            self.prepare_mass_moments(jw);
+            for j in 0..6 {
+                let f = &jw.rigid[j + 1];
+                let m = Motion::Rot {
+                    w: f.r.column(2).into_owned(),
+                    o: f.p,
+                };
+                let dtau = self.torque_derivative(jw, &m, j + 1);
+                for i in 0..6 {
+                    coupling[(i, j)] += self.links[i].compliance * dtau[i];
+                }
+            }
+        }
+        self.fk(q, &mut jw.fk);
+        self.geometric_jacobian(&jw.fk) * coupling
+    }
+}

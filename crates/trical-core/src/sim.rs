@@ -1,0 +1,273 @@
+//! Simulation: a "true" robot that differs from the nominal one, and measurements taken on
+//! it — seeded and deterministic, so every test, benchmark and demo can be repeated.
+//!
+//! The measurement model follows the cell: the robot is at actual joints `q_act`; the
+//! encoders report `q = q_act − ε` (ε: the robot's repeatability, per joint); the
+//! indicators read the ball centre in the actual TCP frame plus their own noise; a laser
+//! tracker reads the actual TCP plus its noise.
+
+use nalgebra::{Matrix3, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+
+use crate::artifact::Artifact;
+use crate::chain::{Chain, Joints, Workspace};
+use crate::error::{CoreError, Result};
+use crate::frame::Frame;
+use crate::model::RobotModel;
+use crate::observation::{BallMeasurement, PointMeasurement};
+use crate::params::{ParamId, ParamKind};
+
+/// Half-ranges of the uniform errors drawn for a true robot (outside units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorMagnitudes {
+    /// Link lengths and offsets a, d, mm.
+    pub length_mm: f64,
+    /// α and θ offsets, degrees.
+    pub angle_deg: f64,
+    /// β, degrees.
+    pub beta_deg: f64,
+    /// Base translation, mm.
+    pub base_mm: f64,
+    /// Base rotation, degrees.
+    pub base_deg: f64,
+    /// Tool translation, mm.
+    pub tool_mm: f64,
+    /// Tool rotation, degrees.
+    pub tool_deg: f64,
+    /// Compliances, degrees per N·m (Table 5.1 has up to 0.028).
+    pub compliance_deg_per_nm: f64,
+}
+
+impl Default for ErrorMagnitudes {
+    fn default() -> Self {
+        Self {
+            length_mm: 0.5,
+            angle_deg: 0.05,
+            beta_deg: 0.02,
+            base_mm: 2.0,
+            base_deg: 0.3,
+            tool_mm: 0.2,
+            tool_deg: 0.05,
+            compliance_deg_per_nm: 0.03,
+        }
+    }
+}
+
+/// A true robot: `nominal` with uniform errors on `params`.
+pub fn true_robot(
+    nominal: &RobotModel,
+    params: &[ParamId],
+    mag: &ErrorMagnitudes,
+    seed: u64,
+) -> Result<RobotModel> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut m = nominal.clone();
+    for &p in params {
+        let h = match p.kind() {
+            ParamKind::A(_) | ParamKind::D(_) => mag.length_mm,
+            ParamKind::Alpha(_) | ParamKind::Theta(_) => mag.angle_deg,
+            ParamKind::Beta(_) => mag.beta_deg,
+            ParamKind::C(_) => mag.compliance_deg_per_nm,
+            ParamKind::Base(k) if k < 3 => mag.base_mm,
+            ParamKind::Base(_) => mag.base_deg,
+            ParamKind::Tool(k) if k < 3 => mag.tool_mm,
+            ParamKind::Tool(_) => mag.tool_deg,
+        };
+        let v = m.param(p) + rng.random_range(-h..=h);
+        m.set_param(p, v)?;
+    }
+    Ok(m)
+}
+
+/// Noise of the simulated instruments (standard deviations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Noise {
+    /// Joint repeatability, degrees per joint (1e-3° ≈ 0.01 mm per axis at the TCP, so
+    /// the ISO 9283 RP of the KR6 ≈ 0.03 mm).
+    pub joint_deg: f64,
+    /// Indicator noise per reading, mm (Sylvac: 1.8 µm).
+    pub indicator_mm: f64,
+    /// Laser tracker noise per coordinate, mm.
+    pub tracker_mm: f64,
+}
+
+impl Noise {
+    /// No noise at all.
+    pub const NONE: Noise = Noise {
+        joint_deg: 0.0,
+        indicator_mm: 0.0,
+        tracker_mm: 0.0,
+    };
+}
+
+impl Default for Noise {
+    fn default() -> Self {
+        Self {
+            joint_deg: 1e-3,
+            indicator_mm: 0.0018,
+            tracker_mm: 0.01,
+        }
+    }
+}
+
+fn gauss(rng: &mut StdRng, sigma: f64) -> f64 {
+    if sigma > 0.0 {
+        Normal::new(0.0, sigma)
+            .map(|n| n.sample(rng))
+            .unwrap_or(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// How centred poses are drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseSpread {
+    /// Half-angle of the cone of probe directions around straight down, degrees.
+    pub cone_deg: f64,
+    /// Largest residual reading |r|, mm (0: fully centred poses).
+    pub max_offset_mm: f64,
+    /// Joint-limit margin, degrees.
+    pub margin_deg: f64,
+}
+
+impl Default for PoseSpread {
+    fn default() -> Self {
+        Self {
+            cone_deg: 60.0,
+            max_offset_mm: 0.0,
+            margin_deg: 5.0,
+        }
+    }
+}
+
+/// A random TCP orientation whose probe axis (−z of the TCP, flange → TCP) lies within
+/// `cone` rad of straight down, with a random spin about it.
+fn probe_orientation(rng: &mut StdRng, cone: f64) -> Matrix3<f64> {
+    // Uniform on the spherical cap around +z (the TCP's z points up, away from the ball).
+    let cz = 1.0 - rng.random_range(0.0..=1.0) * (1.0 - cone.cos());
+    let sz = (1.0 - cz * cz).max(0.0).sqrt();
+    let phi = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let z = Vector3::new(sz * phi.cos(), sz * phi.sin(), cz);
+    let helper = if z.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let x0 = (helper - z * helper.dot(&z)).normalize();
+    let y0 = z.cross(&x0);
+    let spin = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+    let (s, c) = spin.sin_cos();
+    let x = x0 * c + y0 * s;
+    let y = z.cross(&x);
+    Matrix3::from_columns(&[x, y, z])
+}
+
+fn inside_margin(chain: &Chain, q: &Joints, margin: f64) -> bool {
+    q.iter()
+        .zip(&chain.limits)
+        .all(|(v, l)| *v >= l[0] + margin && *v <= l[1] - margin)
+}
+
+/// `per_ball` TriCal measurements at every ball of `artifact`, taken on the robot `truth`:
+/// the true TCP put on the ball (or `max_offset_mm` off it) by IK on the true model, in
+/// random orientations, with encoder and indicator noise.
+pub fn ball_measurements(
+    truth: &RobotModel,
+    artifact: &Artifact,
+    per_ball: usize,
+    spread: &PoseSpread,
+    noise: &Noise,
+    seed: u64,
+) -> Result<Vec<BallMeasurement>> {
+    let chain = Chain::new(truth);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut ws = Workspace::new();
+    let margin = spread.margin_deg.to_radians();
+    let mut out = Vec::with_capacity(per_ball * artifact.balls.len());
+    for ball in &artifact.balls {
+        let centre = Vector3::from(ball.xyz_mm);
+        let mut got = 0;
+        let mut tries = 0;
+        while got < per_ball {
+            tries += 1;
+            if tries > 200 * per_ball.max(1) {
+                return Err(CoreError::Unreachable {
+                    reason: format!(
+                        "ball {}: only {got} of {per_ball} probe poses reachable inside the limits",
+                        ball.id
+                    ),
+                });
+            }
+            let r = probe_orientation(&mut rng, spread.cone_deg.to_radians());
+            // Reading r_true: the ball centre in the TCP frame.
+            let r_true = if spread.max_offset_mm > 0.0 {
+                let dir = Vector3::new(
+                    gauss(&mut rng, 1.0),
+                    gauss(&mut rng, 1.0),
+                    gauss(&mut rng, 1.0),
+                );
+                dir.normalize() * rng.random_range(0.0..=spread.max_offset_mm)
+            } else {
+                Vector3::zeros()
+            };
+            let target = Frame::new(r, centre - r * r_true);
+            let Ok(sols) = chain.ik(&target) else {
+                continue;
+            };
+            let ok: Vec<_> = sols
+                .iter()
+                .filter(|s| inside_margin(&chain, &s.q, margin))
+                .collect();
+            if ok.is_empty() {
+                continue;
+            }
+            let q_act = ok[rng.random_range(0..ok.len())].q;
+            // What the instruments report.
+            let tcp = chain.fk(&q_act, &mut ws);
+            let reading = tcp.inverse().transform_point(&centre);
+            let q_read: Joints =
+                std::array::from_fn(|i| q_act[i] - gauss(&mut rng, noise.joint_deg.to_radians()));
+            out.push(BallMeasurement {
+                ball: ball.id,
+                q: q_read,
+                r: std::array::from_fn(|a| reading[a] + gauss(&mut rng, noise.indicator_mm)),
+                payload_kg: None,
+            });
+            got += 1;
+        }
+    }
+    Ok(out)
+}
+
+/// `n` laser-tracker points at random joint sets inside the limits (minus a margin), the
+/// TCP position measured with tracker noise and the encoders with repeatability noise.
+pub fn tracker_points(
+    truth: &RobotModel,
+    n: usize,
+    margin_deg: f64,
+    noise: &Noise,
+    seed: u64,
+) -> Vec<PointMeasurement> {
+    let chain = Chain::new(truth);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut ws = Workspace::new();
+    let margin = margin_deg.to_radians();
+    (0..n)
+        .map(|_| {
+            let q_act: Joints = std::array::from_fn(|i| {
+                let l = chain.limits[i];
+                rng.random_range(l[0] + margin..l[1] - margin)
+            });
+            let p = chain.fk(&q_act, &mut ws).p;
+            PointMeasurement {
+                q: std::array::from_fn(|i| {
+                    q_act[i] - gauss(&mut rng, noise.joint_deg.to_radians())
+                }),
+                xyz: std::array::from_fn(|a| p[a] + gauss(&mut rng, noise.tracker_mm)),
+            }
+        })
+        .collect()
+}

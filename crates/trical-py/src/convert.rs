@@ -1,0 +1,165 @@
+//! Conversions at the Python boundary: numpy arrays in degrees and millimetres to the
+//! core's joint vectors (radians) and frames, and back.
+
+use numpy::ndarray::{Array1, Array2, ArrayViewD, Ix2};
+use pyo3::PyResult;
+use pyo3::exceptions::PyValueError;
+use trical_core::{Config, Elbow, Frame, Joints, Shoulder, Wrist};
+
+/// Tolerance on ‖RᵀR − I‖ (largest entry) and on the last row of a pose matrix.
+const RIGID_TOL: f64 = 1e-6;
+
+fn shape_str(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+fn not_finite(what: &str, index: &str, v: f64) -> pyo3::PyErr {
+    PyValueError::new_err(format!("{what}{index}: value {v} is not finite"))
+}
+
+/// Six joint values in degrees (shape `(6,)`) to radians; NaN and ±inf are refused.
+pub fn joints_from_deg(q: &ArrayViewD<'_, f64>, what: &str) -> PyResult<Joints> {
+    if q.shape() != [6] {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected 6 joint values in degrees, shape (6,), got shape {}",
+            shape_str(q.shape())
+        )));
+    }
+    let mut out = [0.0; 6];
+    for (i, v) in q.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(not_finite(what, &format!("[{i}]"), *v));
+        }
+        out[i] = v.to_radians();
+    }
+    Ok(out)
+}
+
+/// N joint vectors in degrees (shape `(N, 6)`) to radians; NaN and ±inf are refused.
+pub fn joint_rows_from_deg(q: &ArrayViewD<'_, f64>, what: &str) -> PyResult<Vec<Joints>> {
+    let shape = q.shape();
+    if shape.len() != 2 || shape[1] != 6 {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected an (N, 6) array of joint values in degrees, got shape {}",
+            shape_str(shape)
+        )));
+    }
+    let q = q
+        .view()
+        .into_dimensionality::<Ix2>()
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?;
+    let mut out = Vec::with_capacity(q.nrows());
+    for (r, row) in q.rows().into_iter().enumerate() {
+        let mut j = [0.0; 6];
+        for (i, v) in j.iter_mut().enumerate() {
+            let x = row[i];
+            if !x.is_finite() {
+                return Err(not_finite(what, &format!("[{r}, {i}]"), x));
+            }
+            *v = x.to_radians();
+        }
+        out.push(j);
+    }
+    Ok(out)
+}
+
+/// Write a frame as a row-major homogeneous 4×4 matrix into `out[..16]`.
+pub fn write_frame(f: &Frame, out: &mut [f64]) {
+    for (k, row) in f.to_rows().iter().enumerate() {
+        out[4 * k..4 * k + 4].copy_from_slice(row);
+    }
+}
+
+/// A frame as a (4, 4) homogeneous matrix, mm.
+pub fn frame_to_array(f: &Frame) -> Array2<f64> {
+    Array2::from(f.to_rows().to_vec())
+}
+
+/// Radians to a (6,) array of degrees.
+pub fn joints_to_deg(q: &Joints) -> Array1<f64> {
+    q.iter().map(|v| v.to_degrees()).collect()
+}
+
+/// An IK target: a (4, 4) homogeneous matrix (mm) or `[x, y, z, alpha, beta, gamma]`
+/// (mm, degrees, `Tr(x,y,z) Rz(alpha) Ry(beta) Rx(gamma)`).
+pub fn pose_to_frame(p: &ArrayViewD<'_, f64>, what: &str) -> PyResult<Frame> {
+    if let Some((i, v)) = p.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(not_finite(what, &format!(" (flat index {i})"), *v));
+    }
+    match p.shape() {
+        [6] => {
+            let v: Vec<f64> = p.iter().copied().collect();
+            Ok(Frame::from_xyz_zyx(
+                [v[0], v[1], v[2]],
+                [v[3].to_radians(), v[4].to_radians(), v[5].to_radians()],
+            ))
+        }
+        [4, 4] => {
+            let mut m = [[0.0; 4]; 4];
+            for ((r, c), v) in p.iter().enumerate().map(|(k, v)| ((k / 4, k % 4), v)) {
+                m[r][c] = *v;
+            }
+            let last = [0.0, 0.0, 0.0, 1.0];
+            if m[3]
+                .iter()
+                .zip(&last)
+                .any(|(a, b)| (a - b).abs() > RIGID_TOL)
+            {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: the last row of a homogeneous pose must be [0, 0, 0, 1], got {:?}",
+                    m[3]
+                )));
+            }
+            let f = Frame::from_rows(&m);
+            let rtr = f.r.transpose() * f.r;
+            let mut err: f64 = 0.0;
+            for r in 0..3 {
+                for c in 0..3 {
+                    let id = if r == c { 1.0 } else { 0.0 };
+                    err = err.max((rtr[(r, c)] - id).abs());
+                }
+            }
+            if err > RIGID_TOL || f.r.determinant() <= 0.0 {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: the rotation part is not a rotation matrix \
+                     (max |RᵀR − I| = {err:.3e}, det = {:.6})",
+                    f.r.determinant()
+                )));
+            }
+            Ok(f)
+        }
+        s => Err(PyValueError::new_err(format!(
+            "{what}: expected a (4, 4) homogeneous matrix in mm or [x, y, z, alpha, beta, gamma] \
+             (mm, degrees), got shape {}",
+            shape_str(s)
+        ))),
+    }
+}
+
+/// The configuration strings of a core configuration.
+pub fn config_strs(c: &Config) -> (&'static str, &'static str, &'static str) {
+    (
+        match c.shoulder {
+            Shoulder::Front => "front",
+            Shoulder::Back => "back",
+        },
+        match c.elbow {
+            Elbow::Up => "up",
+            Elbow::Down => "down",
+        },
+        match c.wrist {
+            Wrist::NoFlip => "noflip",
+            Wrist::Flip => "flip",
+        },
+    )
+}

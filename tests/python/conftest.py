@@ -1,0 +1,43 @@
+"""Shared fixtures of the trical Python tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+SEED = 20240607
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def data_dir(repo_root: Path) -> Path:
+    return repo_root / "data"
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A fresh, seeded generator per test: every test draws the same numbers each run."""
+    return np.random.default_rng(SEED)
+
+
+@pytest.fixture(scope="session")
+def nominal_path(data_dir: Path) -> Path:
+    return data_dir / "robots" / "kr6-r700-sixx.toml"
+
+
+@pytest.fixture(scope="session")
+def thesis_path(data_dir: Path) -> Path:
+    return data_dir / "robots" / "kr6-r700-sixx-thesis.toml"
+
+
+@pytest.fixture(params=["kr6-r700-sixx.toml", "kr6-r700-sixx-thesis.toml"])
+def model_path(request: pytest.FixtureRequest, data_dir: Path) -> Path:
+    """Each of the two data models in turn."""
+    return data_dir / "robots" / str(request.param)

@@ -1,0 +1,231 @@
+"""The model API: files, TOML round trip, the parameter vector, validation and errors."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import trical
+from crosscheck import load_toml
+
+def expected_names() -> list[str]:
+    """The 48 names of docs/formats.md in vector order: joint blocks, base, tool."""
+    out = []
+    for i in range(6):
+        out += [f"alpha{i}", f"a{i}", f"beta{i}", f"theta{i + 1}", f"d{i + 1}", f"c{i + 1}"]
+    for frame in ("base", "tool"):
+        out += [f"{frame}_{k}" for k in ("x", "y", "z", "alpha", "beta", "gamma")]
+    return out
+
+
+def test_exceptions_hierarchy() -> None:
+    assert issubclass(trical.TricalError, Exception)
+    for e in (trical.ModelError, trical.KinematicsError, trical.TricalIOError):
+        assert issubclass(e, trical.TricalError)
+        assert e.__module__ == "trical"
+    assert trical.ModelError is trical._trical.ModelError
+    assert isinstance(trical.__version__, str)
+
+
+def test_from_toml_accepts_str_and_pathlike(nominal_path: Path) -> None:
+    a = trical.Robot.from_toml(nominal_path)
+    b = trical.Robot.from_toml(str(nominal_path))
+    assert a.parameters() == b.parameters()
+    assert a.name == "KUKA KR6 R700 sixx"
+    assert repr(a) == 'Robot(name="KUKA KR6 R700 sixx")'
+
+
+def test_toml_round_trip(model_path: Path) -> None:
+    robot = trical.Robot.from_toml(model_path)
+    text = robot.to_toml()
+    again = trical.Robot.from_toml_str(text)
+    assert again.parameters() == robot.parameters()
+    assert again.to_toml() == text
+    assert again.name == robot.name
+    np.testing.assert_array_equal(again.joint_limits_deg(), robot.joint_limits_deg())
+    q = [10.0, -80.0, 70.0, 20.0, 30.0, 40.0]
+    np.testing.assert_array_equal(again.fk(q), robot.fk(q))
+
+
+def test_pickle_and_copy(model_path: Path) -> None:
+    import copy
+    import pickle
+
+    robot = trical.Robot.from_toml(model_path)
+    for other in (pickle.loads(pickle.dumps(robot)), copy.deepcopy(robot), copy.copy(robot)):
+        assert isinstance(other, trical.Robot)
+        assert other.to_toml() == robot.to_toml()
+        q = [10.0, -80.0, 70.0, 20.0, 30.0, 40.0]
+        np.testing.assert_array_equal(other.fk(q), robot.fk(q))
+
+
+def test_save_toml(model_path: Path, tmp_path: Path) -> None:
+    robot = trical.Robot.from_toml(model_path)
+    out = tmp_path / "saved.toml"
+    robot.save_toml(out)
+    assert trical.Robot.from_toml(out).to_toml() == robot.to_toml()
+    assert os.listdir(tmp_path) == ["saved.toml"]
+    with pytest.raises(trical.TricalIOError, match="missing-dir"):
+        robot.save_toml(tmp_path / "missing-dir" / "m.toml")
+
+
+def test_parameters_match_the_file(model_path: Path) -> None:
+    """parameters() holds the file's numbers under the names of docs/formats.md."""
+    robot = trical.Robot.from_toml(model_path)
+    params = robot.parameters()
+    assert list(params) == expected_names()
+    assert len(params) == 48
+    assert list(trical.PARAMETER_NAMES) == expected_names()
+    f = load_toml(model_path)
+    for i, j in enumerate(f["joints"]):
+        assert params[f"alpha{i}"] == j["alpha_deg"]
+        assert params[f"a{i}"] == j["a_mm"]
+        assert params[f"beta{i}"] == j.get("beta_deg", 0.0)
+        assert params[f"theta{i + 1}"] == j.get("theta_offset_deg", 0.0)
+        assert params[f"d{i + 1}"] == j["d_mm"]
+        assert params[f"c{i + 1}"] == j.get("compliance_deg_per_nm", 0.0)
+    for frame in ("base", "tool"):
+        xyz, zyx = f[frame]["xyz_mm"], f[frame]["zyx_deg"]
+        for k, v in zip(("x", "y", "z"), xyz):
+            assert params[f"{frame}_{k}"] == v
+        for k, v in zip(("alpha", "beta", "gamma"), zyx):
+            assert params[f"{frame}_{k}"] == v
+    for name, v in params.items():
+        assert robot.get(name) == v
+    np.testing.assert_array_equal(robot.joint_limits_deg(), [j["limits_deg"] for j in f["joints"]])
+
+
+def test_parameter_units() -> None:
+    units = trical.Robot.parameter_units()
+    assert list(units) == expected_names()
+    for name, unit in units.items():
+        length = name.rstrip("0123456789") in ("a", "d") or name.endswith(("_x", "_y", "_z"))
+        if name.rstrip("0123456789") == "c":
+            assert unit == "deg/Nm", name
+        elif length:
+            assert unit == "mm", name
+        else:
+            assert unit == "deg", name
+
+
+def test_identified_parameter_names(nominal_path: Path) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    names = robot.identified_parameter_names()
+    assert len(names) == 31 and len(set(names)) == 31
+    assert set(names) <= set(robot.parameters())
+    assert "beta2" in names and "c1" not in names and "d1" not in names
+    text = nominal_path.read_text() + '\n[identify]\nparameters = ["a2", "theta3", "c2"]\n'
+    assert trical.Robot.from_toml_str(text).identified_parameter_names() == ["a2", "theta3", "c2"]
+
+
+def test_with_parameters(nominal_path: Path) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    before = robot.parameters()
+    changed = robot.with_parameters({"a2": 316.0, "theta3": -89.5, "base_gamma": 0.25, "c2": np.float64(0.003)})
+    assert robot.parameters() == before, "the original is unchanged"
+    after = changed.parameters()
+    assert after["a2"] == 316.0 and after["theta3"] == -89.5 and after["base_gamma"] == 0.25
+    assert after["c2"] == 0.003
+    assert {k for k in after if after[k] != before[k]} == {"a2", "theta3", "base_gamma", "c2"}
+    # a2 moves the elbow along x2: the TCP moves by ~1 mm.
+    q = [0.0, -90.0, 90.0, 0.0, 45.0, 0.0]
+    assert 0.5 < np.linalg.norm(changed.fk(q)[:3, 3] - robot.fk(q)[:3, 3]) < 10.0
+    assert not changed.is_analytic()  # compliance: numerical IK
+    assert robot.with_parameters({}).to_toml() == robot.to_toml()
+    assert robot.with_parameters({"d1": 7}).get("d1") == 7.0
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_with_parameters_refuses_non_finite(nominal_path: Path, bad: float) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    with pytest.raises(trical.ModelError, match="a2"):
+        robot.with_parameters({"a2": bad})
+
+
+def test_unknown_parameter_is_named(nominal_path: Path) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    with pytest.raises(trical.ModelError, match="frobnicate"):
+        robot.with_parameters({"frobnicate": 1.0})
+    with pytest.raises(trical.ModelError, match="beta6"):
+        robot.get("beta6")
+    with pytest.raises(TypeError):
+        robot.with_parameters({"a2": "long"})  # type: ignore[dict-item]
+    with pytest.raises(TypeError):
+        robot.with_parameters([("a2", 1.0)])  # type: ignore[arg-type]
+
+
+def drop_last_joint(text: str) -> str:
+    head, _, tail = text.rpartition("[[joints]]")
+    return head + tail[tail.index("[base]") :]
+
+
+def test_malformed_models(nominal_path: Path, tmp_path: Path) -> None:
+    text = nominal_path.read_text()
+    five = drop_last_joint(text)
+    assert five.count("[[joints]]") == 5
+    with pytest.raises(trical.ModelError, match="exactly 6"):
+        trical.Robot.from_toml_str(five)
+    path = tmp_path / "five.toml"
+    path.write_text(five)
+    with pytest.raises(trical.ModelError, match="five.toml"):
+        trical.Robot.from_toml(path)
+    with pytest.raises(trical.ModelError, match="wheels"):
+        trical.Robot.from_toml_str(text + "\nwheels = 4\n")
+    with pytest.raises(trical.ModelError, match="limits"):
+        trical.Robot.from_toml_str(text.replace("limits_deg = [-170.0, 170.0]", "limits_deg = [170.0, -170.0]"))
+    with pytest.raises(trical.ModelError):
+        trical.Robot.from_toml_str("this is [not toml")
+    with pytest.raises(trical.ModelError, match="nope"):
+        trical.Robot.from_toml_str(text + '\n[identify]\nparameters = ["a2", "nope"]\n')
+
+
+def test_missing_file_names_the_path(tmp_path: Path) -> None:
+    path = tmp_path / "no-such-robot.toml"
+    with pytest.raises(trical.TricalIOError, match="no-such-robot.toml") as info:
+        trical.Robot.from_toml(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("method", ["fk", "link_frames", "holding_torques", "configuration"])
+def test_single_joint_vector_input_is_checked(nominal_path: Path, method: str) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    f = getattr(robot, method)
+    for bad in ([0.0, 0.0, math.nan, 0.0, 0.0, 0.0], [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]):
+        with pytest.raises(ValueError, match=r"q_deg\[\d\].*not finite"):
+            f(bad)
+    for shape in [(5,), (7,), (1, 6), (6, 1), ()]:
+        with pytest.raises(ValueError, match="shape"):
+            f(np.zeros(shape))
+    with pytest.raises((ValueError, TypeError)):
+        f("abc")
+    with pytest.raises((ValueError, TypeError)):
+        f([[1, 2], [3]])
+
+
+@pytest.mark.parametrize("method", ["fk_many", "holding_torques_many"])
+def test_many_joint_vectors_input_is_checked(nominal_path: Path, method: str) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    f = getattr(robot, method)
+    q = np.zeros((4, 6))
+    q[2, 3] = math.nan
+    with pytest.raises(ValueError, match=r"q_deg\[2, 3\].*not finite"):
+        f(q)
+    for shape in [(6,), (4, 5), (4, 7), (2, 3, 6)]:
+        with pytest.raises(ValueError, match="shape"):
+            f(np.zeros(shape))
+
+
+def test_results_are_fresh_float_arrays(nominal_path: Path) -> None:
+    robot = trical.Robot.from_toml(nominal_path)
+    q = np.array([0.0, -90.0, 90.0, 0.0, 45.0, 0.0])
+    t = robot.fk(q)
+    assert t.dtype == np.float64 and t.shape == (4, 4) and t.flags.writeable
+    t[0, 0] = 99.0
+    assert robot.fk(q)[0, 0] != 99.0
+    assert robot.holding_torques(q).shape == (6,)
+    assert robot.holding_torques_many(np.tile(q, (3, 1))).shape == (3, 6)
+    assert robot.joint_limits_deg().shape == (6, 2)

@@ -1,0 +1,68 @@
+"""The type stubs: `mypy.stubtest` finds them true to the compiled module, and strict mypy
+accepts ordinary use of the API."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("mypy")
+
+
+def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", *args], cwd=cwd, capture_output=True, text=True, timeout=600
+    )
+
+
+def test_stubtest(repo_root: Path) -> None:
+    r = run(["mypy.stubtest", "trical._trical"], repo_root)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_package_is_typed() -> None:
+    import trical
+
+    pkg = Path(trical.__file__).parent
+    assert (pkg / "py.typed").is_file()
+    assert (pkg / "_trical.pyi").is_file()
+
+
+def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
+    example = tmp_path / "example.py"
+    example.write_text(
+        textwrap.dedent(
+            """
+            import numpy as np
+            import numpy.typing as npt
+            import trical
+
+            def use(path: str) -> float:
+                robot: trical.Robot = trical.Robot.from_toml(path)
+                t: npt.NDArray[np.float64] = robot.fk([0, -90, 90, 0, 45, 0])
+                many = robot.fk_many(np.zeros((3, 6)))
+                sols: list[npt.NDArray[np.float64]] = robot.ik(t)
+                flags: dict[str, str] = robot.configuration(sols[0])
+                p: dict[str, float] = robot.parameters()
+                r2 = robot.with_parameters({"a2": p["a2"] + 0.1})
+                names: list[str] = r2.identified_parameter_names()
+                try:
+                    robot.ik([5000.0, 0, 0, 0, 0, 0])
+                except trical.KinematicsError as e:
+                    print(e, flags, names)
+                return float(many[0, 0, 3]) + robot.get("d1") + len(robot.name)
+
+            def wrong(robot: trical.Robot) -> None:
+                robot.fk_many(1, 2)  # E: too many arguments
+            """
+        )
+    )
+    r = run(["mypy", "--strict", "--no-incremental", "--show-error-codes", str(example)], tmp_path)
+    out = r.stdout + r.stderr
+    errors = [line for line in out.splitlines() if ": error:" in line]
+    # Exactly the deliberate error in `wrong`.
+    assert len(errors) == 1 and "Too many arguments" in errors[0], out
