@@ -3,8 +3,10 @@
 //! Exit codes: 0 ok, 1 usage or input error (a clear message on stderr).
 
 mod fk;
+mod identify;
 mod ik;
 mod joints_csv;
+mod simulate;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,6 +27,11 @@ enum Command {
     Fk(fk::FkArgs),
     /// Inverse kinematics: every joint solution (degrees) of a TCP pose inside the limits.
     Ik(ik::IkArgs),
+    /// Identify the model's parameters from ball and/or point measurements.
+    Identify(Box<identify::IdentifyArgs>),
+    /// Simulate a true robot and measurements on it.
+    #[command(subcommand)]
+    Simulate(simulate::SimulateCmd),
 }
 
 /// Common option: the robot model file.
@@ -47,6 +54,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fk(a) => fk::run(&a),
         Command::Ik(a) => ik::run(&a),
+        Command::Identify(a) => identify::run(&a),
+        Command::Simulate(c) => simulate::run(&c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

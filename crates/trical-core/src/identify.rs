@@ -43,8 +43,8 @@ impl Default for IdentifyOptions {
     fn default() -> Self {
         Self {
             max_iterations: 50,
-            step_tolerance: 1e-12,
-            cost_tolerance: 1e-15,
+            step_tolerance: 1e-10,
+            cost_tolerance: 1e-10,
             rank_tolerance: 1e-8,
             truncate: false,
             correlation_threshold: 0.95,
@@ -305,6 +305,10 @@ pub fn identify(
     let mut iterations = 0;
     let mut lambda = 0.0;
     let mut cost = evaluate(&model, obs, None);
+    // The SVD of the last Jacobian, and whether the model has moved since (by more than
+    // a step whose effect on the points is negligible for the statistics).
+    let mut last_svd: Option<ScaledSvd> = None;
+    let mut moved_since = true;
     for it in 0..opts.max_iterations {
         build(&model, obs, params, &mut sys, &mut jw, &mut cols);
         cost_history.push(cost);
@@ -357,12 +361,16 @@ pub fn identify(
             };
         }
         iterations = it + 1;
+        last_svd = Some(svd);
         let Some((trial, c_new, step)) = accepted else {
             // No step lowers the cost: at a minimum to rounding.
             converged = true;
+            moved_since = false;
             break;
         };
         let step_norm = step.iter().map(|x| x * x).sum::<f64>().sqrt();
+        // Scaled units: a step of 1e-4 moves the points by ~0.1 µm.
+        moved_since = step_norm > 1e-4;
         let decrease = cost - c_new;
         model = trial;
         cost = c_new;
@@ -372,9 +380,14 @@ pub fn identify(
         }
     }
     cost_history.push(cost);
-    // Statistics at the solution.
-    build(&model, obs, params, &mut sys, &mut jw, &mut cols);
-    let svd = scaled_svd(&sys, n)?;
+    // Statistics at the solution (the last Jacobian if the final step was negligible).
+    let svd = match last_svd {
+        Some(svd) if !moved_since => svd,
+        _ => {
+            build(&model, obs, params, &mut sys, &mut jw, &mut cols);
+            scaled_svd(&sys, n)?
+        }
+    };
     let null = null_directions(&svd, opts.rank_tolerance);
     let mut residuals = Vec::with_capacity(n);
     let ssr = evaluate(&model, obs, Some(&mut residuals));

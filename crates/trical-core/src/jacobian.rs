@@ -30,6 +30,19 @@ pub struct JacobianWorkspace {
     mass_moment: [Vector3<f64>; 6],
     /// Σ_{k ≥ j} m_k, kg.
     mass_sum: [f64; 6],
+    /// Per joint j (undeflected): the quantities ∂τ_j/∂(motion) is made of (see
+    /// `torque_derivative`): z_j, z_j × (G_j × g), z_j·G_j, G_j·g, g × z_j.
+    joint_terms: [JointTerms; 6],
+}
+
+/// Per-joint precomputed terms of the torque derivative.
+#[derive(Debug, Clone, Copy, Default)]
+struct JointTerms {
+    z: Vector3<f64>,
+    z_x_gxg: Vector3<f64>,
+    z_dot_g: f64,
+    gj_dot_g: f64,
+    g_x_z: Vector3<f64>,
 }
 
 impl Default for JacobianWorkspace {
@@ -46,6 +59,7 @@ impl JacobianWorkspace {
             rigid: [Frame::IDENTITY; 7],
             mass_moment: [Vector3::zeros(); 6],
             mass_sum: [0.0; 6],
+            joint_terms: [JointTerms::default(); 6],
         }
     }
 }
@@ -181,6 +195,9 @@ impl Chain {
             let f = &d[j + 1];
             f.r.column(2).cross(&(p - f.p))
         });
+        // The tool frame of the undeflected chain (only tool parameters read it, and they
+        // do not move the links; any frame will do there).
+        let rigid_tool = tool_world;
         for (k, &param) in params.iter().enumerate() {
             let mut col = match param.kind() {
                 ParamKind::C(j) => dp_dtheta[j] * jw.fk.tau[j],
@@ -191,7 +208,7 @@ impl Chain {
             };
             if self.has_compliance && !matches!(param.kind(), ParamKind::C(_) | ParamKind::Tool(_))
             {
-                let (m, first) = motion_of(self, &jw.rigid, &(jw.rigid[6] * self.tool), param);
+                let (m, first) = motion_of(self, &jw.rigid, &rigid_tool, param);
                 let dtau = self.torque_derivative(jw, &m, first);
                 for j in 0..6 {
                     let c = self.links[j].compliance;
@@ -205,9 +222,11 @@ impl Chain {
         p
     }
 
-    /// Suffix sums of mass and mass moment over the undeflected frames in `jw.rigid`.
+    /// Suffix sums of mass and mass moment over the undeflected frames in `jw.rigid`, and
+    /// the per-joint terms of the torque derivative.
     fn prepare_mass_moments(&self, jw: &mut JacobianWorkspace) {
         let f = &jw.rigid;
+        let g = self.up_g;
         let mut s = f[6].transform_point(&self.payload_com) * self.payload_mass;
         let mut m = self.payload_mass;
         for i in (0..6).rev() {
@@ -216,40 +235,60 @@ impl Chain {
             m += l.mass;
             jw.mass_moment[i] = s;
             jw.mass_sum[i] = m;
+            // G_j = Σ_{k≥j} m_k (c_k − o_j), τ_j = z_j·(G_j × g).
+            let z = f[i + 1].r.column(2).into_owned();
+            let gj = s - f[i + 1].p * m;
+            jw.joint_terms[i] = JointTerms {
+                z,
+                z_x_gxg: z.cross(&gj.cross(&g)),
+                z_dot_g: z.dot(&gj),
+                gj_dot_g: gj.dot(&g),
+                g_x_z: g.cross(&z),
+            };
         }
     }
 
     /// ∂τ_j (N·m per unit motion) when `motion` moves links `first..=6` of the undeflected
     /// chain: joints that move along turn with it, joints before it see their load move.
+    ///
+    /// With G_j = Σ_{k≥j} m_k (c_k − o_j) and τ_j = z_j·(G_j × g), a rotation ω of joint j
+    /// and everything outboard gives `δτ_j = (ω × z_j)·(G_j × g) + z_j·((ω·g) G_j − ω (G_j·g))`;
+    /// for a joint inboard of the motion only the load moves: `δτ_j = z_j·((ω·g) H − ω (H·g))`
+    /// with H the mass moment of the moving part about the rotation's point, or
+    /// `z_j·(v × g)·m` for a translation v of a moving mass m.
     fn torque_derivative(&self, jw: &JacobianWorkspace, motion: &Motion, first: usize) -> [f64; 6] {
         let g = self.up_g;
         let mut out = [0.0; 6];
         if first > 6 {
             return out;
         }
-        for j in 1..=6 {
-            let f = &jw.rigid[j];
-            let z = f.r.column(2).into_owned();
-            let v = match motion {
-                Motion::Rot { w, o } => {
-                    if j >= first {
-                        // G_j = Σ_{k≥j} m_k (c_k − o_j); τ_j = z_j·(G_j × g).
-                        let gj = jw.mass_moment[j - 1] - f.p * jw.mass_sum[j - 1];
-                        w.cross(&z).dot(&gj.cross(&g)) + z.dot(&(gj * w.dot(&g) - w * gj.dot(&g)))
-                    } else {
-                        let h = jw.mass_moment[first - 1] - o * jw.mass_sum[first - 1];
-                        z.dot(&(h * w.dot(&g) - w * h.dot(&g)))
+        match motion {
+            Motion::Rot { w, o } => {
+                let wg = w.dot(&g);
+                let h = jw.mass_moment[first - 1] - o * jw.mass_sum[first - 1];
+                let hg = h.dot(&g);
+                for j in 1..=6 {
+                    if self.links[j - 1].compliance == 0.0 {
+                        continue;
                     }
-                }
-                Motion::Trans { v } => {
-                    if j >= first {
-                        0.0
+                    let t = &jw.joint_terms[j - 1];
+                    let zw = t.z.dot(w);
+                    out[j - 1] = if j >= first {
+                        w.dot(&t.z_x_gxg) + t.z_dot_g * wg - zw * t.gj_dot_g
                     } else {
-                        z.dot(&v.cross(&g)) * jw.mass_sum[first - 1]
-                    }
+                        t.z.dot(&h) * wg - zw * hg
+                    } * 1e-3;
                 }
-            };
-            out[j - 1] = v * 1e-3;
+            }
+            Motion::Trans { v } => {
+                let mass = jw.mass_sum[first - 1];
+                for j in 1..first {
+                    if self.links[j - 1].compliance == 0.0 {
+                        continue;
+                    }
+                    out[j - 1] = v.dot(&jw.joint_terms[j - 1].g_x_z) * mass * 1e-3;
+                }
+            }
         }
         out
     }

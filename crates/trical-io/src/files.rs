@@ -25,6 +25,16 @@ pub enum IoError {
         /// Why (kept out of the error chain: the message already says it).
         cause: std::io::Error,
     },
+    /// A CSV row (or header) is malformed.
+    #[error("{path}: line {line}: {message}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// The content is invalid.
     #[error("{path}: {problem}")]
     Invalid {
@@ -47,6 +57,15 @@ pub fn read_text(path: &Path) -> Result<String, IoError> {
 pub fn read_robot(path: &Path) -> Result<RobotModel, IoError> {
     let text = read_text(path)?;
     RobotModel::from_toml_str(&text).map_err(|problem| IoError::Invalid {
+        path: path.to_path_buf(),
+        problem,
+    })
+}
+
+/// Read and validate an artifact TOML.
+pub fn read_artifact(path: &Path) -> Result<trical_core::Artifact, IoError> {
+    let text = read_text(path)?;
+    trical_core::Artifact::from_toml_str(&text).map_err(|problem| IoError::Invalid {
         path: path.to_path_buf(),
         problem,
     })

@@ -5,5 +5,7 @@
 //! the simulated cell) will live here too.
 
 pub mod files;
+pub mod measurements;
+pub mod report;
 
-pub use files::{IoError, read_robot, write_atomic};
+pub use files::{IoError, read_artifact, read_robot, write_atomic};

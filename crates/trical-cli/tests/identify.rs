@@ -1,0 +1,270 @@
+//! `trical simulate` + `trical identify` end to end, and their refusals.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data")
+        .join(rel)
+}
+
+fn trical(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_trical"))
+        .args(args)
+        .output()
+        .expect("run trical");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Table 5.1's identified values from the cleaned thesis tables, by parameter name.
+fn table_5_1(name: &str) -> f64 {
+    let text = std::fs::read_to_string(data("reference/thesis-tables.toml")).unwrap();
+    let t: toml::Table = toml::from_str(&text).unwrap();
+    let arr = |sec: &str, key: &str, i: usize| t[sec][key][i].as_float().unwrap();
+    let (head, idx) = name.split_at(
+        name.find(|c: char| c.is_ascii_digit())
+            .unwrap_or(name.len()),
+    );
+    match (head, idx.parse::<usize>().ok()) {
+        ("alpha", Some(i)) => arr("identified_mdh", "alpha_deg", i),
+        ("a", Some(i)) => arr("identified_mdh", "a_mm", i),
+        ("beta", Some(i)) => arr("identified_mdh", "beta_deg", i),
+        ("d", Some(i)) => arr("identified_mdh", "d_mm", i - 1),
+        ("theta", Some(i)) => arr("identified_mdh", "theta_offset_deg", i - 1),
+        ("c", Some(i)) => arr("identified_mdh", "compliance_deg_per_nm", i - 1),
+        _ => {
+            let k = [
+                "base_x",
+                "base_y",
+                "base_z",
+                "base_alpha",
+                "base_beta",
+                "base_gamma",
+            ]
+            .iter()
+            .position(|n| *n == name)
+            .unwrap();
+            if k < 3 {
+                arr("identified_base", "xyz_mm", k)
+            } else {
+                arr("identified_base", "zyx_deg", k - 3)
+            }
+        }
+    }
+}
+
+#[test]
+fn simulated_measurements_identify_to_table_5_1_and_the_output_loads_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("m.csv");
+    let cal = dir.path().join("cal.toml");
+    let rep = dir.path().join("report.json");
+    let truth = data("robots/kr6-r700-sixx-thesis.toml");
+    let art = data("artifacts/thesis-4ball.toml");
+    let (code, _, err) = trical(&[
+        "simulate",
+        "balls",
+        "--truth",
+        s(&truth),
+        "--artifact",
+        s(&art),
+        "--per-ball",
+        "20",
+        "--seed",
+        "11",
+        "--noise-free",
+        "--out",
+        s(&m),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let nominal = data("robots/kr6-r700-sixx.toml");
+    let (code, out, err) = trical(&[
+        "identify",
+        "--robot",
+        s(&nominal),
+        "--artifact",
+        s(&art),
+        "--measurements",
+        s(&m),
+        "--out",
+        s(&cal),
+        "--report",
+        s(&rep),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        report,
+        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&rep).unwrap()).unwrap()
+    );
+    assert_eq!(report["converged"], true);
+    assert!(report["residual_mm"]["rms"].as_f64().unwrap() < 1e-8);
+    for k in ["O1", "O2", "O3", "O4", "O5"] {
+        assert!(report["observability"][k].as_f64().unwrap() > 0.0);
+    }
+    let params = report["parameters"].as_array().unwrap();
+    assert_eq!(params.len(), 31);
+    for p in params {
+        let name = p["name"].as_str().unwrap();
+        let got = p["identified"].as_f64().unwrap();
+        assert!((got - table_5_1(name)).abs() < 1e-6, "{name}: {got}");
+        assert!(p["std"].as_f64().unwrap() >= 0.0);
+        assert!(["mm", "deg", "deg/Nm"].contains(&p["unit"].as_str().unwrap()));
+    }
+    // The calibrated file is a model like any other: FK runs on it.
+    let (code, _, err) = trical(&["fk", "--robot", s(&cal), "--q", "0,-90,90,0,30,0", "--json"]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn tracker_points_alone_work_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("p.csv");
+    let cal = dir.path().join("cal.toml");
+    let truth = data("robots/kr6-r700-sixx-thesis.toml");
+    let (code, _, err) = trical(&[
+        "simulate",
+        "points",
+        "--truth",
+        s(&truth),
+        "--n",
+        "80",
+        "--out",
+        s(&p),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let nominal = data("robots/kr6-r700-sixx.toml");
+    let (code, out, err) = trical(&[
+        "identify",
+        "--robot",
+        s(&nominal),
+        "--points",
+        s(&p),
+        "--out",
+        s(&cal),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("converged"), "{out}");
+}
+
+#[test]
+fn bad_input_is_refused_with_file_and_line_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("m.csv");
+    let cal = dir.path().join("cal.toml");
+    let nominal = data("robots/kr6-r700-sixx.toml");
+    let art = data("artifacts/thesis-4ball.toml");
+    std::fs::write(
+        &m,
+        "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n1,0,-90,90,0,30,0,0,0,0\n2,0,-90,NaN,0,30,0,0,0,0\n",
+    )
+    .unwrap();
+    let args = [
+        "identify",
+        "--robot",
+        s(&nominal),
+        "--artifact",
+        s(&art),
+        "--measurements",
+        s(&m),
+        "--out",
+        s(&cal),
+    ];
+    let (code, _, err) = trical(&args);
+    assert_eq!(code, 1);
+    assert!(err.contains("m.csv") && err.contains("line 3"), "{err}");
+    assert!(!cal.exists());
+    // Unknown ball.
+    std::fs::write(
+        &m,
+        "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n7,0,-90,90,0,30,0,0,0,0\n",
+    )
+    .unwrap();
+    let (code, _, err) = trical(&args);
+    assert_eq!(code, 1);
+    assert!(err.contains("unknown ball 7"), "{err}");
+    // Too few measurements.
+    std::fs::write(
+        &m,
+        "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n1,0,-90,90,0,30,0,0,0,0\n",
+    )
+    .unwrap();
+    let (code, _, err) = trical(&args);
+    assert_eq!(code, 1);
+    assert!(err.contains("too few measurements"), "{err}");
+    assert!(!cal.exists());
+    // No measurements at all.
+    let (code, _, err) = trical(&["identify", "--robot", s(&nominal), "--out", s(&cal)]);
+    assert_eq!(code, 1);
+    assert!(err.contains("nothing to identify"), "{err}");
+}
+
+#[test]
+fn an_unobservable_parameter_is_named_unless_truncation_is_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    // TCP and payload on the axis of joint 6.
+    let on_axis = |src: &str, dst: &Path| {
+        let t = std::fs::read_to_string(data(src))
+            .unwrap()
+            .replace(
+                "xyz_mm = [30.0, 0.0, -120.0]",
+                "xyz_mm = [0.0, 0.0, -120.0]",
+            )
+            .replace("com_mm = [20.0, 0.0, -70.0]", "com_mm = [0.0, 0.0, -70.0]");
+        std::fs::write(dst, t).unwrap();
+    };
+    let truth = dir.path().join("truth.toml");
+    let nominal = dir.path().join("nominal.toml");
+    on_axis("robots/kr6-r700-sixx-thesis.toml", &truth);
+    on_axis("robots/kr6-r700-sixx.toml", &nominal);
+    let art = data("artifacts/thesis-4ball.toml");
+    let m = dir.path().join("m.csv");
+    let cal = dir.path().join("cal.toml");
+    let (code, _, err) = trical(&[
+        "simulate",
+        "balls",
+        "--truth",
+        s(&truth),
+        "--artifact",
+        s(&art),
+        "--noise-free",
+        "--out",
+        s(&m),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let args = [
+        "identify",
+        "--robot",
+        s(&nominal),
+        "--artifact",
+        s(&art),
+        "--measurements",
+        s(&m),
+        "--out",
+        s(&cal),
+    ];
+    let (code, _, err) = trical(&args);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("rank-deficient") && err.contains("theta6"),
+        "{err}"
+    );
+    let mut t = args.to_vec();
+    t.push("--truncate");
+    let (code, out, err) = trical(&t);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("TRUNCATED SVD") && out.contains("theta6"),
+        "{out}"
+    );
+}

@@ -1,0 +1,162 @@
+//! The identification report (`report.json`, `docs/formats.md`): what `trical identify`
+//! writes and `trical.identify` returns as a dict.
+
+use serde::{Deserialize, Serialize};
+use trical_core::{Identification, Observability, Observation, Source};
+
+/// Residual statistics, mm.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ResidualStats {
+    /// Root mean square of the residual norms.
+    pub rms: f64,
+    /// Largest residual norm.
+    pub max: f64,
+}
+
+/// One parameter's line.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ParameterLine {
+    /// Stable name.
+    pub name: String,
+    /// `mm`, `deg` or `deg/Nm`.
+    pub unit: String,
+    /// Value in the starting model.
+    pub nominal: f64,
+    /// Identified value.
+    pub identified: f64,
+    /// Standard deviation.
+    pub std: f64,
+}
+
+/// A strongly correlated pair.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Correlation {
+    /// First parameter.
+    pub a: String,
+    /// Second parameter.
+    pub b: String,
+    /// Correlation coefficient.
+    pub r: f64,
+}
+
+/// Residuals of the measurements at one ball (or of all tracker points: `ball` = None).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct GroupResiduals {
+    /// Ball id, or None for point measurements.
+    pub ball: Option<u32>,
+    /// How many measurements.
+    pub n: usize,
+    /// RMS of their residual norms, mm.
+    pub rms: f64,
+    /// Largest, mm.
+    pub max: f64,
+}
+
+/// The report.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Report {
+    /// Gauss–Newton iterations.
+    pub iterations: usize,
+    /// Whether a stopping rule was met.
+    pub converged: bool,
+    /// Residuals at the solution.
+    pub residual_mm: ResidualStats,
+    /// O1…O5 at the solution (column-scaled Jacobian).
+    pub observability: Observability,
+    /// Every identified parameter.
+    pub parameters: Vec<ParameterLine>,
+    /// A-posteriori σ factor √(SSR_w/(3n − m)).
+    pub sigma_factor: f64,
+    /// Number of ball and point measurements.
+    pub n_ball: usize,
+    /// Number of point measurements.
+    pub n_point: usize,
+    /// Directions dropped by a truncated SVD (empty: full-rank solution).
+    pub truncated: Vec<Vec<String>>,
+    /// Pairs correlated beyond the threshold.
+    pub correlations: Vec<Correlation>,
+    /// Residuals per ball (and for the point measurements).
+    pub residuals_per_group: Vec<GroupResiduals>,
+    /// Scaled singular values, largest first.
+    pub singular_values: Vec<f64>,
+}
+
+fn stats(norms: &[f64]) -> (f64, f64) {
+    if norms.is_empty() {
+        return (0.0, 0.0);
+    }
+    let rms = (norms.iter().map(|x| x * x).sum::<f64>() / norms.len() as f64).sqrt();
+    (rms, norms.iter().copied().fold(0.0, f64::max))
+}
+
+impl Report {
+    /// The report of an identification from its observations.
+    pub fn new(id: &Identification, obs: &[Observation]) -> Report {
+        let mut groups: Vec<(Option<u32>, Vec<f64>)> = Vec::new();
+        for (o, r) in obs.iter().zip(&id.residuals) {
+            let key = match o.source {
+                Source::Ball(b) => Some(b),
+                Source::Point => None,
+            };
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, v)) => v.push(r.norm()),
+                None => groups.push((key, vec![r.norm()])),
+            }
+        }
+        groups.sort_by_key(|(k, _)| k.map_or(u64::MAX, u64::from));
+        Report {
+            iterations: id.iterations,
+            converged: id.converged,
+            residual_mm: ResidualStats {
+                rms: id.rms_mm,
+                max: id.max_mm,
+            },
+            observability: id.observability,
+            parameters: id
+                .estimates
+                .iter()
+                .map(|e| ParameterLine {
+                    name: e.id.name().into(),
+                    unit: e.id.unit().symbol().into(),
+                    nominal: e.nominal,
+                    identified: e.identified,
+                    std: e.std,
+                })
+                .collect(),
+            sigma_factor: id.sigma_factor,
+            n_ball: obs
+                .iter()
+                .filter(|o| matches!(o.source, Source::Ball(_)))
+                .count(),
+            n_point: obs.iter().filter(|o| o.source == Source::Point).count(),
+            truncated: id.truncated.clone(),
+            correlations: id
+                .correlations
+                .iter()
+                .map(|(a, b, r)| Correlation {
+                    a: a.clone(),
+                    b: b.clone(),
+                    r: *r,
+                })
+                .collect(),
+            residuals_per_group: groups
+                .into_iter()
+                .map(|(ball, v)| {
+                    let (rms, max) = stats(&v);
+                    GroupResiduals {
+                        ball,
+                        n: v.len(),
+                        rms,
+                        max,
+                    }
+                })
+                .collect(),
+            singular_values: id.singular_values.clone(),
+        }
+    }
+
+    /// Pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
