@@ -6,6 +6,8 @@ mod fk;
 mod identify;
 mod ik;
 mod joints_csv;
+mod plan;
+mod progress;
 mod simulate;
 
 use std::path::PathBuf;
@@ -29,6 +31,8 @@ enum Command {
     Ik(ik::IkArgs),
     /// Identify the model's parameters from ball and/or point measurements.
     Identify(Box<identify::IdentifyArgs>),
+    /// Plan the probe poses: pool, collision checks, DETMAX on O1, travel order.
+    Plan(Box<plan::PlanArgs>),
     /// Simulate a true robot and measurements on it.
     #[command(subcommand)]
     Simulate(simulate::SimulateCmd),
@@ -55,6 +59,7 @@ fn main() -> ExitCode {
         Command::Fk(a) => fk::run(&a),
         Command::Ik(a) => ik::run(&a),
         Command::Identify(a) => identify::run(&a),
+        Command::Plan(a) => plan::run(&a),
         Command::Simulate(c) => simulate::run(&c),
     };
     match result {

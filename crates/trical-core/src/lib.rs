@@ -2,6 +2,8 @@
 
 pub mod artifact;
 pub mod chain;
+pub mod collision;
+pub mod detmax;
 pub mod error;
 pub mod frame;
 pub mod identify;
@@ -11,6 +13,7 @@ pub mod model;
 pub mod observability;
 pub mod observation;
 pub mod params;
+pub mod plan;
 pub mod sim;
 
 pub use artifact::{Artifact, Ball};

@@ -271,3 +271,40 @@ pub fn tracker_points(
         })
         .collect()
 }
+
+/// TriCal measurements on the true robot at given poses: each `(ball id, q)` is a pose
+/// planned on a nominal model; the cell centres it on the true robot (the orientation of
+/// the nominal pose, the true TCP on the ball: Newton on the true model from q), then the
+/// encoders and indicators read it with noise.
+pub fn ball_measurements_at(
+    truth: &RobotModel,
+    nominal: &RobotModel,
+    artifact: &Artifact,
+    poses: &[(u32, Joints)],
+    noise: &Noise,
+    seed: u64,
+) -> Result<Vec<BallMeasurement>> {
+    let chain = Chain::new(truth);
+    let nom = Chain::new(nominal);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut ws = Workspace::new();
+    let mut jw = crate::jacobian::JacobianWorkspace::new();
+    poses
+        .iter()
+        .map(|(id, q)| {
+            let centre = artifact.centre(*id)?;
+            let r = nom.fk(q, &mut ws).r;
+            let q_act = chain.ik_numeric(&Frame::new(r, centre), q, &mut jw)?;
+            let tcp = chain.fk(&q_act, &mut ws);
+            let reading = tcp.inverse().transform_point(&centre);
+            Ok(BallMeasurement {
+                ball: *id,
+                q: std::array::from_fn(|i| {
+                    q_act[i] - gauss(&mut rng, noise.joint_deg.to_radians())
+                }),
+                r: std::array::from_fn(|a| reading[a] + gauss(&mut rng, noise.indicator_mm)),
+                payload_kg: None,
+            })
+        })
+        .collect()
+}

@@ -4,8 +4,10 @@
 //! not at all. The cell drivers (Sylvac indicators, KUKAVARPROXY, the campaign runner and
 //! the simulated cell) will live here too.
 
+pub mod cell;
 pub mod files;
 pub mod measurements;
+pub mod plan_file;
 pub mod report;
 
 pub use files::{IoError, read_artifact, read_robot, write_atomic};

@@ -1,0 +1,99 @@
+//! `trical plan`: a safe, reachable, collision-free set of probe poses with the best O1
+//! we can find, in an order with short travel.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use trical_core::plan::{PlanOptions, plan};
+use trical_io::cell::Cell;
+use trical_io::plan_file::PlanFile;
+
+/// Arguments of `trical plan`.
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// Robot model (nominal) TOML.
+    #[arg(long, value_name = "FILE")]
+    robot: PathBuf,
+    /// Artifact TOML.
+    #[arg(long, value_name = "FILE")]
+    artifact: PathBuf,
+    /// Cell TOML (its `[collision]` model).
+    #[arg(long, value_name = "FILE")]
+    cell: PathBuf,
+    /// Poses per ball.
+    #[arg(long, default_value_t = 20)]
+    per_ball: usize,
+    /// Orientation samples for the pool, over all balls (each gives up to 8 IK branches).
+    #[arg(long, default_value_t = 4000)]
+    pool: usize,
+    /// Random seed (pool and DETMAX starts).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// DETMAX random starts.
+    #[arg(long, default_value_t = 4)]
+    starts: usize,
+    /// Approach poses are backed off this far along the approach axis, mm.
+    #[arg(long, default_value_t = 30.0)]
+    clearance_mm: f64,
+    /// Where to write plan.json.
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Print the plan JSON instead of a summary.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Run `trical plan`.
+pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
+    let model = trical_io::read_robot(&a.robot)?;
+    let artifact = trical_io::read_artifact(&a.artifact)?;
+    let cell = Cell::read(&a.cell)?;
+    let mut o = PlanOptions {
+        pool_orientations: a.pool,
+        per_ball: a.per_ball,
+        approach_clearance_mm: a.clearance_mm,
+        ..PlanOptions::default()
+    };
+    o.detmax.seed = a.seed;
+    o.detmax.starts = a.starts;
+    let mut bars = crate::progress::Stages::new(a.json);
+    let p = plan(
+        &model,
+        &artifact,
+        &cell.collision,
+        &o,
+        &mut |stage, done, total| bars.update(stage, done, total),
+    )?;
+    bars.finish();
+    let file = PlanFile::new(&model.name, &p);
+    file.write(&a.out)?;
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        writeln!(out, "{}", file.to_json())?;
+        return Ok(());
+    }
+    let r = &file.rejected;
+    writeln!(
+        out,
+        "pool {} candidate poses (rejected: joint limits {}, collision {}, singular {}, contact {}, unreachable {})",
+        file.pool_size, r.joint_limits, r.collision, r.singular, r.contact, r.unreachable
+    )?;
+    let ob = &file.observability;
+    writeln!(
+        out,
+        "{} poses chosen by DETMAX: O1 {:.4e}, O2 {:.3e}, O3 {:.3e}, O4 {:.3e}, O5 {:.3e}",
+        file.poses.len(),
+        ob.O1,
+        ob.O2,
+        ob.O3,
+        ob.O4,
+        ob.O5
+    )?;
+    writeln!(
+        out,
+        "travel at full speed {:.1} s; plan written to {}",
+        file.travel_s,
+        a.out.display()
+    )?;
+    Ok(())
+}

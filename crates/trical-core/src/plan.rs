@@ -1,0 +1,421 @@
+//! Probe-pose planning (thesis §4.1, §4.4): a pool of safe, reachable TriCal poses at every
+//! ball, DETMAX on O1, and an execution order with short travel.
+//!
+//! Probe orientation. The three indicators sit on the +x, +y and +z sides of the TCP frame
+//! (their readings are the ball centre's TCP coordinates), so the ball's stem must leave
+//! through the open octant (−x, −y, −z). The TCP frame's diagonal u = (1,1,1)/√3 is the
+//! approach axis: a pose is an approach direction `a` (the world direction of u, over the
+//! free, upper side of the ball) and a spin about it. The stem (straight down from the
+//! ball) is clear when every TCP-frame component of its direction is below
+//! −sin(`stem_margin_deg`); otherwise the pose is rejected as `contact`.
+//!
+//! Rejections (counted per reason, `docs/formats.md`): `joint_limits` (no IK solution
+//! `limit_margin_deg` inside the limits), `singular` (|sin θ5| < sin `wrist_min_deg`, the
+//! elbow within `elbow_min_deg` of stretched or folded, or the wrist centre within
+//! `shoulder_min_mm` of axis 1), `collision` (probe or approach pose hits the cell or the
+//! robot itself), `contact` (stem not clear of the probe), `unreachable` (no IK at all).
+
+use nalgebra::{Matrix3, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use crate::artifact::Artifact;
+use crate::chain::{Chain, Joints, Workspace};
+use crate::collision::{CollisionModel, CollisionWorkspace};
+use crate::detmax::{self, DetmaxOptions, Pool};
+use crate::error::{CoreError, Result};
+use crate::frame::Frame;
+use crate::jacobian::JacobianWorkspace;
+use crate::model::RobotModel;
+use crate::observability::Observability;
+use crate::params::ParamId;
+
+/// Options of the pool and the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanOptions {
+    /// Orientation samples in all (spread over the balls); each gives up to 8 IK branches.
+    pub pool_orientations: usize,
+    /// Largest angle of the approach axis from straight up, degrees.
+    pub cone_deg: f64,
+    /// Poses per ball.
+    pub per_ball: usize,
+    /// Joint-limit margin, degrees.
+    pub limit_margin_deg: f64,
+    /// Wrist singularity threshold: |θ5| (mod 180°) at least this, degrees.
+    pub wrist_min_deg: f64,
+    /// Elbow singularity threshold, degrees from stretched/folded.
+    pub elbow_min_deg: f64,
+    /// Shoulder singularity threshold: wrist centre at least this far from axis 1, mm.
+    pub shoulder_min_mm: f64,
+    /// The stem must be at least this far (degrees) inside the open octant.
+    pub stem_margin_deg: f64,
+    /// Approach poses are backed off this far along the approach axis, mm.
+    pub approach_clearance_mm: f64,
+    /// DETMAX options (starts, seed).
+    pub detmax: DetmaxOptions,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        Self {
+            pool_orientations: 2000,
+            cone_deg: 40.0,
+            per_ball: 20,
+            limit_margin_deg: 5.0,
+            wrist_min_deg: 10.0,
+            elbow_min_deg: 10.0,
+            shoulder_min_mm: 100.0,
+            stem_margin_deg: 10.0,
+            approach_clearance_mm: 30.0,
+            detmax: DetmaxOptions::default(),
+        }
+    }
+}
+
+/// Why pool candidates were dropped.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Rejections {
+    /// Outside the joint limits (with margin).
+    pub joint_limits: usize,
+    /// Hits the cell or the robot itself.
+    pub collision: usize,
+    /// Too close to a singularity.
+    pub singular: usize,
+    /// Stem not clear of the probe.
+    pub contact: usize,
+    /// No IK solution at all.
+    pub unreachable: usize,
+}
+
+/// One candidate probe pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Index of the ball in the artifact.
+    pub ball_index: usize,
+    /// Joints putting the nominal TCP on the ball centre, rad.
+    pub probe: Joints,
+    /// The same orientation backed off along the approach axis, rad.
+    pub approach: Joints,
+}
+
+/// A plan: the chosen poses in execution order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Candidates kept in the pool.
+    pub pool_size: usize,
+    /// Why the others were dropped.
+    pub rejected: Rejections,
+    /// O1…O5 of the chosen set.
+    pub observability: Observability,
+    /// The chosen poses, in execution order: (ball id, candidate).
+    pub poses: Vec<(u32, Candidate)>,
+    /// Estimated travel time between consecutive poses at full axis speed, s.
+    pub travel_s: f64,
+}
+
+/// The rotation with TCP-frame diagonal (1,1,1)/√3 along world `a`, spun by `spin` about it.
+pub fn probe_rotation(a: &Vector3<f64>, spin: f64) -> Matrix3<f64> {
+    let a = a.normalize();
+    let helper = if a.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let b1 = (helper - a * helper.dot(&a)).normalize();
+    let b2 = a.cross(&b1);
+    let (s, c) = spin.sin_cos();
+    let c1 = b1 * c + b2 * s;
+    let c2 = a.cross(&c1);
+    let world = Matrix3::from_columns(&[c1, c2, a]);
+    let e1 = Vector3::new(1.0, -1.0, 0.0) / 2f64.sqrt();
+    let e2 = Vector3::new(1.0, 1.0, -2.0) / 6f64.sqrt();
+    let e3 = Vector3::new(1.0, 1.0, 1.0) / 3f64.sqrt();
+    world * Matrix3::from_columns(&[e1, e2, e3]).transpose()
+}
+
+/// Whether the stem (straight down from the ball) leaves through the open octant of a
+/// probe with rotation `r`, `margin` rad inside it.
+pub fn stem_clear(r: &Matrix3<f64>, margin: f64) -> bool {
+    let d = r.transpose() * Vector3::new(0.0, 0.0, -1.0);
+    d.iter().all(|c| *c < -margin.sin())
+}
+
+fn singular(chain: &Chain, q: &Joints, ws: &mut Workspace, o: &PlanOptions) -> bool {
+    let th5 = q[4] + chain.links[4].offset;
+    if th5.sin().abs() < o.wrist_min_deg.to_radians().sin() {
+        return true;
+    }
+    chain.fk(q, ws);
+    let f = &ws.frames;
+    // Elbow: angle between upper arm (joint 2 → joint 3) and forearm (joint 3 → wrist centre).
+    let u = (f[3].p - f[2].p).normalize();
+    let v = (f[4].p - f[3].p).normalize();
+    if u.cross(&v).norm() < o.elbow_min_deg.to_radians().sin() {
+        return true;
+    }
+    // Shoulder: wrist centre distance from axis 1.
+    let z1 = f[1].r.column(2).into_owned();
+    let w = f[4].p - f[1].p;
+    (w - z1 * w.dot(&z1)).norm() < o.shoulder_min_mm
+}
+
+fn inside(chain: &Chain, q: &Joints, margin: f64) -> bool {
+    q.iter()
+        .zip(&chain.limits)
+        .all(|(v, l)| *v >= l[0] + margin && *v <= l[1] - margin)
+}
+
+/// The pool of candidate probe poses of `model` (nominal) at every ball.
+pub fn generate_pool(
+    model: &RobotModel,
+    artifact: &Artifact,
+    cell: &CollisionModel,
+    o: &PlanOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(Vec<Candidate>, Rejections)> {
+    cell.validate()?;
+    let chain = Chain::new(model);
+    let mut rng = StdRng::seed_from_u64(o.detmax.seed ^ 0x9e37_79b9_7f4a_7c15);
+    let mut ws = Workspace::new();
+    let mut cws = CollisionWorkspace::default();
+    let mut jw = JacobianWorkspace::new();
+    let mut rej = Rejections::default();
+    let mut out = Vec::new();
+    let margin = o.limit_margin_deg.to_radians();
+    let per_ball = o.pool_orientations.div_ceil(artifact.balls.len().max(1));
+    let total = per_ball * artifact.balls.len();
+    for (bi, ball) in artifact.balls.iter().enumerate() {
+        let centre = Vector3::from(ball.xyz_mm);
+        for k in 0..per_ball {
+            if k % 64 == 0 {
+                progress(bi * per_ball + k, total);
+            }
+            // Uniform over the spherical cap around up; uniform spin.
+            let cz = 1.0 - rng.random_range(0.0..=1.0) * (1.0 - o.cone_deg.to_radians().cos());
+            let sz = (1.0 - cz * cz).max(0.0).sqrt();
+            let phi = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let a = Vector3::new(sz * phi.cos(), sz * phi.sin(), cz);
+            let spin = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let r = probe_rotation(&a, spin);
+            if !stem_clear(&r, o.stem_margin_deg.to_radians()) {
+                rej.contact += 1;
+                continue;
+            }
+            let target = Frame::new(r, centre);
+            let approach_target = Frame::new(r, centre + a * o.approach_clearance_mm);
+            let sols = match chain.ik(&target) {
+                Ok(s) => s,
+                Err(CoreError::OutsideLimits { .. }) => {
+                    rej.joint_limits += 1;
+                    continue;
+                }
+                Err(CoreError::Singular { .. }) => {
+                    rej.singular += 1;
+                    continue;
+                }
+                Err(_) => {
+                    rej.unreachable += 1;
+                    continue;
+                }
+            };
+            for s in sols.iter() {
+                if !inside(&chain, &s.q, margin) {
+                    rej.joint_limits += 1;
+                    continue;
+                }
+                if singular(&chain, &s.q, &mut ws, o) {
+                    rej.singular += 1;
+                    continue;
+                }
+                chain.fk(&s.q, &mut ws);
+                if cell.check(&ws.frames, &mut cws).is_some() {
+                    rej.collision += 1;
+                    continue;
+                }
+                // The approach pose: same branch, found by Newton from the probe pose.
+                let Ok(app) = chain.ik_numeric(&approach_target, &s.q, &mut jw) else {
+                    rej.unreachable += 1;
+                    continue;
+                };
+                if !inside(&chain, &app, margin) {
+                    rej.joint_limits += 1;
+                    continue;
+                }
+                chain.fk(&app, &mut ws);
+                if cell.check(&ws.frames, &mut cws).is_some() {
+                    rej.collision += 1;
+                    continue;
+                }
+                out.push(Candidate {
+                    ball_index: bi,
+                    probe: s.q,
+                    approach: app,
+                });
+            }
+        }
+    }
+    progress(total, total);
+    Ok((out, rej))
+}
+
+/// The scaled identification blocks of pool candidates: 3×m per pose (r = 0 at the
+/// nominal model), each column divided by its RMS over the pool.
+pub fn pool_blocks(
+    model: &RobotModel,
+    cands: &[Candidate],
+    params: &[ParamId],
+    groups: usize,
+) -> Pool {
+    let chain = Chain::new(model);
+    let m = params.len();
+    let mut jw = JacobianWorkspace::new();
+    let mut cols = vec![[0.0; 3]; m];
+    let mut blocks = vec![0.0; 3 * m * cands.len()];
+    for (i, c) in cands.iter().enumerate() {
+        chain.point_jacobian(&c.probe, &Vector3::zeros(), params, &mut jw, &mut cols);
+        for r in 0..3 {
+            for k in 0..m {
+                blocks[3 * m * i + r * m + k] = cols[k][r];
+            }
+        }
+    }
+    // Column RMS over the pool (per pose).
+    let n = cands.len().max(1) as f64;
+    let mut scale = vec![0.0; m];
+    for i in 0..cands.len() {
+        for r in 0..3 {
+            for k in 0..m {
+                scale[k] += blocks[3 * m * i + r * m + k].powi(2);
+            }
+        }
+    }
+    for s in &mut scale {
+        *s = (*s / n).sqrt();
+        if s.is_nan() || *s <= 0.0 {
+            *s = 1.0;
+        }
+    }
+    for i in 0..cands.len() {
+        for r in 0..3 {
+            for k in 0..m {
+                blocks[3 * m * i + r * m + k] /= scale[k];
+            }
+        }
+    }
+    Pool {
+        m,
+        group: cands.iter().map(|c| c.ball_index.min(groups)).collect(),
+        blocks,
+    }
+}
+
+/// Observability of pool poses `sel` (SVD of the stacked scaled blocks).
+pub fn observability_of(pool: &Pool, sel: &[usize]) -> Result<Observability> {
+    let m = pool.m;
+    let rows = 3 * sel.len();
+    let mut col_major = vec![0.0; rows * m];
+    for (k, &i) in sel.iter().enumerate() {
+        for r in 0..3 {
+            for c in 0..m {
+                col_major[c * rows + 3 * k + r] = pool.blocks[3 * m * i + r * m + c];
+            }
+        }
+    }
+    let a = faer::MatRef::from_column_major_slice(&col_major, rows, m);
+    let s = a.singular_values().map_err(|e| CoreError::Numerical {
+        what: format!("SVD ({e:?})"),
+    })?;
+    Ok(Observability::from_singular_values(&s, sel.len()))
+}
+
+/// Travel time (s) between two joint sets at full axis speed (the slowest axis decides).
+fn travel(a: &Joints, b: &Joints, speed: &[f64; 6]) -> f64 {
+    (0..6)
+        .map(|k| (a[k] - b[k]).abs() / speed[k])
+        .fold(0.0, f64::max)
+}
+
+/// Order poses for short travel: nearest neighbour from the first, then 2-opt.
+pub fn order_for_travel(poses: &[Joints], speed: &[f64; 6]) -> (Vec<usize>, f64) {
+    let n = poses.len();
+    if n == 0 {
+        return (Vec::new(), 0.0);
+    }
+    let d = |i: usize, j: usize| travel(&poses[i], &poses[j], speed);
+    let mut order = vec![0usize];
+    let mut used = vec![false; n];
+    used[0] = true;
+    for _ in 1..n {
+        let last = *order.last().unwrap_or(&0);
+        let next = (0..n)
+            .filter(|&j| !used[j])
+            .min_by(|&a, &b| d(last, a).total_cmp(&d(last, b)));
+        if let Some(j) = next {
+            used[j] = true;
+            order.push(j);
+        }
+    }
+    // 2-opt on the open path.
+    let mut improved = true;
+    let mut passes = 0;
+    while improved && passes < 50 {
+        improved = false;
+        passes += 1;
+        for i in 0..n.saturating_sub(2) {
+            for k in i + 2..n {
+                let (a, b) = (order[i], order[i + 1]);
+                let c = order[k];
+                let before = d(a, b) + if k + 1 < n { d(c, order[k + 1]) } else { 0.0 };
+                let after = d(a, c) + if k + 1 < n { d(b, order[k + 1]) } else { 0.0 };
+                if after + 1e-12 < before {
+                    order[i + 1..=k].reverse();
+                    improved = true;
+                }
+            }
+        }
+    }
+    let total = order.windows(2).map(|w| d(w[0], w[1])).sum();
+    (order, total)
+}
+
+/// Plan `per_ball` poses at every ball: pool, DETMAX on O1, travel order.
+pub fn plan(
+    model: &RobotModel,
+    artifact: &Artifact,
+    cell: &CollisionModel,
+    o: &PlanOptions,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Plan> {
+    let (cands, rejected) =
+        generate_pool(model, artifact, cell, o, &mut |d, t| progress("pool", d, t))?;
+    let params = model.identified_parameters();
+    let groups = artifact.balls.len();
+    let pool = pool_blocks(model, &cands, &params, groups);
+    let quota = vec![o.per_ball; groups];
+    let sel = detmax::detmax(&pool, &quota, &o.detmax, &mut |d, t| {
+        progress("detmax", d, t)
+    })?;
+    let observability = observability_of(&pool, &sel.poses)?;
+    let speed: [f64; 6] = std::array::from_fn(|k| {
+        model.joints[k]
+            .max_speed_deg_s
+            .unwrap_or(180.0)
+            .to_radians()
+    });
+    let probes: Vec<Joints> = sel.poses.iter().map(|&i| cands[i].probe).collect();
+    let (order, travel_s) = order_for_travel(&probes, &speed);
+    let poses = order
+        .iter()
+        .map(|&k| {
+            let c = cands[sel.poses[k]];
+            (artifact.balls[c.ball_index].id, c)
+        })
+        .collect();
+    Ok(Plan {
+        pool_size: cands.len(),
+        rejected,
+        observability,
+        poses,
+        travel_s,
+    })
+}
