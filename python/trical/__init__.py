@@ -10,32 +10,63 @@ and a payload for the gravity model. :class:`Robot` loads such a model and compu
 * inverse kinematics, analytic or numerical (:meth:`Robot.ik`),
 * the 48-parameter vector by stable name (:meth:`Robot.parameters`).
 
+Calibration: :func:`identify` identifies the model's parameters from TriCal ball
+measurements (:class:`Measurements`) on a ball :class:`Artifact` and/or 3-D tracker
+:class:`Points`, and returns an :class:`IdentifyResult` (the calibrated robot, the
+parameters with their standard deviations, residuals, the report). :mod:`trical.simulate`
+draws true robots and measurements taken on them.
+
 Units: millimetres and degrees in every argument and result, N·m for torques, degrees per
-N·m for compliances. Errors are :class:`TricalError` subclasses (:class:`ModelError`,
-:class:`KinematicsError`, :class:`TricalIOError`); malformed arguments (wrong shapes,
+N·m for compliances, kg for masses. Errors are :class:`TricalError` subclasses
+(:class:`ModelError`, :class:`KinematicsError`, :class:`MeasurementError`,
+:class:`IdentificationError`, :class:`TricalIOError`); malformed arguments (wrong shapes,
 NaN) raise :class:`ValueError`.
 
 >>> import trical
 >>> robot = trical.Robot.from_toml("data/robots/kr6-r700-sixx.toml")  # doctest: +SKIP
 >>> robot.fk([0, -90, 90, 0, 45, 0])[:3, 3]  # doctest: +SKIP
+>>> artifact = trical.Artifact.from_toml("data/artifacts/thesis-4ball.toml")  # doctest: +SKIP
+>>> meas = trical.Measurements.from_csv("measurements.csv")  # doctest: +SKIP
+>>> result = trical.identify(robot, artifact, meas)  # doctest: +SKIP
+>>> result.robot.save_toml("calibrated.toml")  # doctest: +SKIP
 """
 
+from . import simulate
 from ._trical import (
+    DEFAULT_SIGMA_BALL_MM,
+    DEFAULT_SIGMA_POINT_MM,
     PARAMETER_NAMES,
+    Artifact,
+    IdentificationError,
+    IdentifyResult,
     KinematicsError,
+    MeasurementError,
+    Measurements,
     ModelError,
+    Points,
     Robot,
     TricalError,
     TricalIOError,
     __version__,
+    identify,
 )
 
 __all__ = [
+    "DEFAULT_SIGMA_BALL_MM",
+    "DEFAULT_SIGMA_POINT_MM",
     "PARAMETER_NAMES",
+    "Artifact",
+    "IdentificationError",
+    "IdentifyResult",
     "KinematicsError",
+    "MeasurementError",
+    "Measurements",
     "ModelError",
+    "Points",
     "Robot",
     "TricalError",
     "TricalIOError",
     "__version__",
+    "identify",
+    "simulate",
 ]

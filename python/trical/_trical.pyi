@@ -6,25 +6,38 @@ conversion happens at this boundary.
 """
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 import numpy.typing as npt
-from typing import final
+from typing import Any, final
 
 from typing_extensions import TypeAlias
 
 __all__ = [
     "__version__",
     "PARAMETER_NAMES",
+    "DEFAULT_SIGMA_BALL_MM",
+    "DEFAULT_SIGMA_POINT_MM",
     "Robot",
+    "Artifact",
+    "Measurements",
+    "Points",
+    "IdentifyResult",
+    "identify",
+    "simulate_true_robot",
+    "simulate_ball_measurements",
+    "simulate_tracker_points",
     "TricalError",
     "ModelError",
     "KinematicsError",
+    "MeasurementError",
+    "IdentificationError",
     "TricalIOError",
 ]
 
 _Float64Array: TypeAlias = npt.NDArray[np.float64]
+_Int64Array: TypeAlias = npt.NDArray[np.int64]
 _Path: TypeAlias = str | os.PathLike[str]
 
 __version__: str
@@ -33,15 +46,33 @@ __version__: str
 PARAMETER_NAMES: tuple[str, ...]
 """The 48 parameter names in vector order (see :meth:`Robot.parameters`)."""
 
+DEFAULT_SIGMA_BALL_MM: float
+"""Default σ of a TriCal ball equation, mm (0.01: the indicators' 1.8 µm and the robot's
+repeatability together); the default of ``identify(sigma_ball_mm=...)``."""
+
+DEFAULT_SIGMA_POINT_MM: float
+"""Default σ of a tracker point, mm (0.015); the default of
+``identify(sigma_point_mm=...)``."""
+
 class TricalError(Exception):
     """Base class of every error trical raises (besides ValueError for bad arguments)."""
 
 class ModelError(TricalError):
-    """The robot model is malformed or invalid, or a parameter name is unknown."""
+    """The robot model (or artifact) is malformed or invalid, or a parameter name is
+    unknown."""
 
 class KinematicsError(TricalError):
     """Inverse kinematics failed: target unreachable or singular, every solution outside
     the joint limits, no convergence, or the model is not of the analytic family."""
+
+class MeasurementError(TricalError):
+    """Measurements are malformed (a bad CSV row: the message names the file and the
+    line) or name a ball the artifact does not have."""
+
+class IdentificationError(TricalError):
+    """Identification failed: the measurements leave parameters undetermined (the
+    message names them), there are too few measurements, an option is invalid, or the
+    linear algebra failed."""
 
 class TricalIOError(TricalError):
     """A file could not be read or written; the message names the path."""
@@ -201,3 +232,406 @@ class Robot:
 
     def joint_limits_deg(self) -> _Float64Array:
         """The joint limits in degrees, shape (6, 2): rows [min, max] of joints 1..6."""
+
+
+@final
+class Artifact:
+    """The ball artifact of a TriCal calibration: datum balls with integer ids and their
+    centres in the world (artifact) frame, mm, as a CMM measured them. Immutable; create
+    one with :meth:`from_toml` or :meth:`from_toml_str`."""
+
+    @staticmethod
+    def from_toml(path: _Path) -> Artifact:
+        """Read an artifact TOML file (see docs/formats.md).
+
+        :raises TricalIOError: the file cannot be read (the message names the path).
+        :raises ModelError: its content is malformed or invalid (the message names the path).
+        """
+
+    @staticmethod
+    def from_toml_str(text: str) -> Artifact:
+        """Parse an artifact from TOML text (mm).
+
+        :raises ModelError: the text is malformed or a value is invalid.
+        """
+
+    def to_toml(self) -> str:
+        """The artifact as TOML text (the file format, mm; comments are not kept)."""
+
+    @property
+    def name(self) -> str:
+        """The artifact's human-readable name."""
+
+    @property
+    def ball_diameter_mm(self) -> float:
+        """The diameter of the datum balls, mm."""
+
+    @property
+    def ids(self) -> list[int]:
+        """The ball ids, in file order."""
+
+    def centre(self, id: int) -> _Float64Array:
+        """The centre of one ball in the world frame, mm, shape (3,).
+
+        :raises MeasurementError: the artifact has no ball ``id``.
+        """
+
+    def centres(self) -> _Float64Array:
+        """Every ball centre in the world frame, mm, shape (K, 3), rows in :attr:`ids`
+        order."""
+
+    def __len__(self) -> int:
+        """The number of balls."""
+
+    def __reduce__(self) -> tuple[Callable[[str], Artifact], tuple[str]]:
+        """Pickle support: an Artifact pickles as its TOML text."""
+
+@final
+class Measurements:
+    """TriCal ball measurements: per centred pose the ball id, the joint readings q1..q6
+    (degrees) and the ball centre in the TCP frame ``r`` (mm, from the indicators; ≈ 0
+    after full centring), optionally the payload (kg). Measurement equation:
+    ``artifact.centre(ball) = T_world_tcp(q) @ [r, 1]``. Immutable; create them with
+    :meth:`from_csv`, :meth:`from_arrays` or :func:`trical.simulate.ball_measurements`.
+    """
+
+    @staticmethod
+    def from_csv(path: _Path) -> Measurements:
+        """Read a ball measurement CSV: header ``ball,q1..q6,rx,ry,rz[,payload_kg]``
+        (columns found by name, extra columns allowed, ``#`` comment lines), joints in
+        degrees, r in mm, payload in kg (empty: the model's).
+
+        :raises TricalIOError: the file cannot be read (the message names the path).
+        :raises MeasurementError: a row is malformed or holds a non-finite value (the
+            message names the file and the line).
+        """
+
+    @staticmethod
+    def from_csv_str(text: str) -> Measurements:
+        """Parse ball measurements from CSV text (the file format).
+
+        :raises MeasurementError: a row is malformed (the message names the line).
+        """
+
+    @staticmethod
+    def from_arrays(
+        ball: npt.ArrayLike,
+        q_deg: npt.ArrayLike,
+        r_mm: npt.ArrayLike | None = None,
+        payload_kg: npt.ArrayLike | None = None,
+    ) -> Measurements:
+        """Ball measurements from arrays.
+
+        :param ball: ball ids, whole numbers ≥ 0, shape (N,).
+        :param q_deg: joint readings, degrees, shape (N, 6).
+        :param r_mm: ball centres in the TCP frame, mm, shape (N, 3); default zeros.
+        :param payload_kg: payload mass during each measurement, kg, shape (N,); NaN
+            means the model's payload; default: the model's for every row.
+        :raises ValueError: wrong shapes, non-finite values, ids that are not whole
+            numbers ≥ 0, negative payloads.
+        """
+
+    def to_csv(self, path: _Path) -> None:
+        """Write the measurements as a CSV file (degrees, mm, kg), whole or not at all
+        (temporary file, then rename).
+
+        :raises TricalIOError: the file cannot be written (the message names the path).
+        """
+
+    def to_csv_str(self) -> str:
+        """The measurements as CSV text (the file format)."""
+
+    @property
+    def ball(self) -> _Int64Array:
+        """The ball ids, shape (N,), int64."""
+
+    @property
+    def q_deg(self) -> _Float64Array:
+        """The joint readings, degrees, shape (N, 6)."""
+
+    @property
+    def r_mm(self) -> _Float64Array:
+        """The ball centres in the TCP frame (indicator readings), mm, shape (N, 3)."""
+
+    @property
+    def payload_kg(self) -> _Float64Array:
+        """The payload of each measurement, kg, shape (N,); NaN where the model's
+        payload applies."""
+
+    def __len__(self) -> int:
+        """The number of measurements N."""
+
+    def __reduce__(self) -> tuple[Callable[[str], Measurements], tuple[str]]:
+        """Pickle support: Measurements pickle as their CSV text."""
+
+@final
+class Points:
+    """3-D point measurements (a laser tracker's): per pose the joint readings q1..q6
+    (degrees) and the TCP position measured in the world frame (mm). Measurement
+    equation: ``xyz = T_world_tcp(q) @ [0, 0, 0, 1]``. Immutable; create them with
+    :meth:`from_csv`, :meth:`from_arrays` or :func:`trical.simulate.tracker_points`."""
+
+    @staticmethod
+    def from_csv(path: _Path) -> Points:
+        """Read a point measurement CSV: header ``q1..q6,x,y,z`` (columns found by name),
+        joints in degrees, positions in mm.
+
+        :raises TricalIOError: the file cannot be read (the message names the path).
+        :raises MeasurementError: a row is malformed or holds a non-finite value (the
+            message names the file and the line).
+        """
+
+    @staticmethod
+    def from_csv_str(text: str) -> Points:
+        """Parse point measurements from CSV text (the file format).
+
+        :raises MeasurementError: a row is malformed (the message names the line).
+        """
+
+    @staticmethod
+    def from_arrays(q_deg: npt.ArrayLike, xyz_mm: npt.ArrayLike) -> Points:
+        """Point measurements from arrays.
+
+        :param q_deg: joint readings, degrees, shape (N, 6).
+        :param xyz_mm: TCP positions in the world frame, mm, shape (N, 3).
+        :raises ValueError: wrong shapes or non-finite values.
+        """
+
+    def to_csv(self, path: _Path) -> None:
+        """Write the points as a CSV file (degrees, mm), whole or not at all.
+
+        :raises TricalIOError: the file cannot be written (the message names the path).
+        """
+
+    def to_csv_str(self) -> str:
+        """The points as CSV text (the file format)."""
+
+    @property
+    def q_deg(self) -> _Float64Array:
+        """The joint readings, degrees, shape (N, 6)."""
+
+    @property
+    def xyz_mm(self) -> _Float64Array:
+        """The measured TCP positions in the world frame, mm, shape (N, 3)."""
+
+    def __len__(self) -> int:
+        """The number of points N."""
+
+    def __reduce__(self) -> tuple[Callable[[str], Points], tuple[str]]:
+        """Pickle support: Points pickle as their CSV text."""
+
+@final
+class IdentifyResult:
+    """The result of :func:`identify`. Immutable.
+
+    Units: parameter values and standard deviations in each parameter's unit (``mm``,
+    ``deg`` or ``deg/Nm``; see :attr:`units`); residuals and their statistics in mm.
+    """
+
+    @property
+    def robot(self) -> Robot:
+        """The calibrated robot: the starting model with the identified parameters
+        replaced, every other parameter unchanged."""
+
+    @property
+    def names(self) -> list[str]:
+        """The identified parameters' names, in the order of :attr:`nominal`,
+        :attr:`identified` and :attr:`std`."""
+
+    @property
+    def units(self) -> list[str]:
+        """The unit of each identified parameter: ``"mm"``, ``"deg"`` or ``"deg/Nm"``."""
+
+    @property
+    def nominal(self) -> _Float64Array:
+        """The parameters' values in the starting model, shape (m,), their units."""
+
+    @property
+    def identified(self) -> _Float64Array:
+        """The identified values, shape (m,), their units."""
+
+    @property
+    def std(self) -> _Float64Array:
+        """The standard deviations of the identified values, shape (m,), their units
+        (covariance scaled by the a-posteriori σ factor)."""
+
+    @property
+    def residuals_mm(self) -> _Float64Array:
+        """Residual ``target - predicted`` of every measurement at the solution, mm,
+        shape (N, 3): the ball measurements first (in their order), then the points."""
+
+    @property
+    def iterations(self) -> int:
+        """Gauss–Newton iterations done."""
+
+    @property
+    def converged(self) -> bool:
+        """Whether a stopping rule (step or cost) was met before ``max_iterations``."""
+
+    @property
+    def rms_mm(self) -> float:
+        """RMS of the residual norms at the solution, mm."""
+
+    @property
+    def max_mm(self) -> float:
+        """The largest residual norm at the solution, mm."""
+
+    @property
+    def sigma_factor(self) -> float:
+        """The a-posteriori σ factor √(SSR_w / (3N − m)): ≈ 1 when the σ's are right."""
+
+    @property
+    def singular_values(self) -> _Float64Array:
+        """Scaled singular values of the identification Jacobian at the solution,
+        largest first (dimensionless)."""
+
+    @property
+    def observability(self) -> dict[str, float]:
+        """The observability indices at the solution: ``{"O1": …, …, "O5": …}``."""
+
+    @property
+    def correlations(self) -> list[tuple[str, str, float]]:
+        """Parameter pairs whose correlation exceeds 0.95 in magnitude: ``(a, b, r)``."""
+
+    @property
+    def truncated(self) -> list[list[str]]:
+        """The directions a truncated SVD dropped, each as the parameters it involves
+        (largest share first); empty for a full-rank solution."""
+
+    @property
+    def report(self) -> dict[str, Any]:
+        """The identification report as a dict: the content of :meth:`report_json`
+        (``iterations``, ``converged``, ``residual_mm``, ``observability``,
+        ``parameters``, ``sigma_factor``, ``n_ball``, ``n_point``, ``truncated``,
+        ``correlations``, ``residuals_per_group``, ``singular_values``). A new dict on
+        each access."""
+
+    def report_json(self) -> str:
+        """The identification report as JSON text (the ``report.json`` format of
+        ``trical identify``; docs/formats.md)."""
+
+    def parameter_table(self) -> list[dict[str, Any]]:
+        """One dict per identified parameter: ``{"name": str, "unit": str, "nominal":
+        float, "identified": float, "change": float, "std": float}``, values in the
+        parameter's unit, ``change = identified - nominal``."""
+
+def identify(
+    robot: Robot,
+    artifact: Artifact | None = None,
+    measurements: Measurements | None = None,
+    points: Points | None = None,
+    *,
+    parameters: Iterable[str] | None = None,
+    sigma_ball_mm: float = 0.01,
+    sigma_point_mm: float = 0.015,
+    truncate: bool = False,
+    max_iterations: int = 50,
+    rank_tolerance: float = 1e-8,
+) -> IdentifyResult:
+    """Identify the parameters of ``robot`` (the starting model, e.g. the nominal one)
+    from TriCal ball ``measurements`` on ``artifact`` and/or tracker ``points``:
+    Gauss–Newton with SVD on scaled columns and Levenberg–Marquardt damping, without
+    the GIL.
+
+    Each measurement gives three equations ``target = T_world_tcp(q) @ [r, 1]``
+    weighted by 1/σ.
+
+    :param robot: the starting model; the result's robot is it with the identified
+        parameters replaced.
+    :param artifact: the artifact the ball measurements were taken on.
+    :param measurements: TriCal ball measurements (need ``artifact``).
+    :param points: 3-D tracker points (target = the measured TCP).
+    :param parameters: names to identify (default: the model's ``[identify]`` list, the
+        thesis' 31).
+    :param sigma_ball_mm: σ of each coordinate of a ball equation, mm.
+    :param sigma_point_mm: σ of each coordinate of a point equation, mm.
+    :param truncate: drop undetermined directions (minimum-norm, truncated-SVD
+        solution; see :attr:`IdentifyResult.truncated`) instead of raising.
+    :param max_iterations: the most Gauss–Newton iterations.
+    :param rank_tolerance: scaled singular values below this × the largest are
+        undetermined directions.
+    :raises TypeError: no measurements at all, or ball measurements without an artifact.
+    :raises ValueError: a non-positive σ, a rank tolerance outside [0, 1), a parameter
+        listed twice.
+    :raises ModelError: an unknown parameter name.
+    :raises MeasurementError: a measurement names a ball the artifact does not have.
+    :raises IdentificationError: too few measurements (3 equations each) for the
+        parameters, or parameters the data do not determine (named in the message).
+    """
+
+def simulate_true_robot(
+    nominal: Robot,
+    seed: int,
+    *,
+    parameters: Iterable[str] | None = None,
+    magnitudes: dict[str, float] | None = None,
+) -> Robot:
+    """A simulated "true" robot: ``nominal`` with uniform errors on ``parameters``,
+    seeded. Exported as :func:`trical.simulate.true_robot`.
+
+    :param nominal: the robot to perturb.
+    :param seed: the random seed (≥ 0).
+    :param parameters: names to perturb (default: the nominal's ``[identify]`` list).
+    :param magnitudes: half-ranges of the uniform errors by name, overriding the
+        defaults: ``length_mm`` (a, d; 0.5), ``angle_deg`` (α, θ; 0.05), ``beta_deg``
+        (0.02), ``base_mm`` (2.0), ``base_deg`` (0.3), ``tool_mm`` (0.2), ``tool_deg``
+        (0.05), ``compliance_deg_per_nm`` (0.03).
+    :raises ValueError: an unknown key or a negative or non-finite magnitude.
+    :raises ModelError: an unknown parameter name.
+    """
+
+def simulate_ball_measurements(
+    truth: Robot,
+    artifact: Artifact,
+    per_ball: int = 20,
+    *,
+    seed: int = 0,
+    cone_deg: float = 60.0,
+    max_offset_mm: float = 0.0,
+    margin_deg: float = 5.0,
+    noise: dict[str, float] | None = None,
+    noise_free: bool = False,
+) -> Measurements:
+    """``per_ball`` simulated TriCal measurements at every ball of ``artifact`` on the
+    robot ``truth``, seeded. Exported as :func:`trical.simulate.ball_measurements`.
+
+    :param truth: the robot the measurements are taken on.
+    :param artifact: the balls, measured in file order, ``per_ball`` each.
+    :param per_ball: measurements per ball.
+    :param seed: the random seed (≥ 0).
+    :param cone_deg: the probe axis is within this angle of straight down, degrees.
+    :param max_offset_mm: the largest reading ``|r|``, mm (0: fully centred poses).
+    :param margin_deg: joints stay this far inside their limits, degrees.
+    :param noise: standard deviations overriding the defaults: ``joint_deg``
+        (encoders/repeatability, 1e-3), ``indicator_mm`` (0.0018); ``tracker_mm`` is
+        not used here.
+    :param noise_free: no noise at all (do not combine with ``noise``).
+    :raises KinematicsError: too few reachable poses at a ball.
+    :raises ValueError: a negative or non-finite option or noise; an unknown noise key.
+    :raises TypeError: ``noise`` together with ``noise_free=True``.
+    """
+
+def simulate_tracker_points(
+    truth: Robot,
+    n: int,
+    *,
+    seed: int = 0,
+    margin_deg: float = 10.0,
+    noise: dict[str, float] | None = None,
+    noise_free: bool = False,
+) -> Points:
+    """``n`` simulated laser-tracker points on the robot ``truth`` at joint sets uniform
+    within the limits shrunk by ``margin_deg``, seeded. Exported as
+    :func:`trical.simulate.tracker_points`.
+
+    :param truth: the robot the points are measured on.
+    :param n: the number of points.
+    :param seed: the random seed (≥ 0).
+    :param margin_deg: joint-limit margin, degrees.
+    :param noise: standard deviations overriding the defaults: ``joint_deg`` (1e-3),
+        ``tracker_mm`` (0.01); ``indicator_mm`` is not used here.
+    :param noise_free: no noise at all (do not combine with ``noise``).
+    :raises ValueError: a negative or non-finite option or noise, an unknown noise key,
+        a margin that leaves nothing of a joint's range.
+    :raises TypeError: ``noise`` together with ``noise_free=True``.
+    """

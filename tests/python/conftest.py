@@ -41,3 +41,13 @@ def thesis_path(data_dir: Path) -> Path:
 def model_path(request: pytest.FixtureRequest, data_dir: Path) -> Path:
     """Each of the two data models in turn."""
     return data_dir / "robots" / str(request.param)
+
+
+@pytest.fixture(scope="session")
+def artifact_path(data_dir: Path) -> Path:
+    return data_dir / "artifacts" / "thesis-4ball.toml"
+
+
+@pytest.fixture(scope="session")
+def tables_path(data_dir: Path) -> Path:
+    return data_dir / "reference" / "thesis-tables.toml"

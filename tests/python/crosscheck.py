@@ -199,3 +199,100 @@ def pin_gravity(pmodel: Any, q_rad: np.ndarray) -> np.ndarray:
 
     data = pmodel.createData()
     return np.array([pin.computeGeneralizedGravity(pmodel, data, q).copy() for q in q_rad])
+
+
+# --- a pure-numpy MDH+β chain by parameter name ----------------------------------------
+
+
+def joint_param_names(i: int) -> tuple[str, str, str, str, str, str]:
+    """The names of row i (0-based) of the chain: alpha_i, a_i, beta_i, theta_{i+1},
+    d_{i+1}, c_{i+1} (docs/formats.md)."""
+    return (f"alpha{i}", f"a{i}", f"beta{i}", f"theta{i + 1}", f"d{i + 1}", f"c{i + 1}")
+
+
+FRAME_KEYS = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
+def model_parameters(model: Model) -> dict[str, float]:
+    """The 48 parameters of a model dict (read with tomllib) by trical's names: mm, deg,
+    deg/Nm as in the file."""
+    out: dict[str, float] = {}
+    for i, j in enumerate(model["joints"]):
+        alpha, a, beta, theta, d, c = joint_param_names(i)
+        out[alpha] = float(j["alpha_deg"])
+        out[a] = float(j["a_mm"])
+        out[beta] = float(j.get("beta_deg", 0.0))
+        out[theta] = float(j.get("theta_offset_deg", 0.0))
+        out[d] = float(j["d_mm"])
+        out[c] = float(j.get("compliance_deg_per_nm", 0.0))
+    for frame in ("base", "tool"):
+        vals = list(model[frame]["xyz_mm"]) + list(model[frame]["zyx_deg"])
+        for k, v in zip(FRAME_KEYS, vals):
+            out[f"{frame}_{k}"] = float(v)
+    return out
+
+
+def _batch(n: int, m: np.ndarray) -> np.ndarray:
+    return np.broadcast_to(m, (n, 4, 4))
+
+
+def _rz_many(theta: np.ndarray) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    out = np.zeros((theta.size, 4, 4))
+    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
+    out[:, 2, 2] = out[:, 3, 3] = 1.0
+    return out
+
+
+def _frame(p: dict[str, float], frame: str) -> np.ndarray:
+    x, y, z, a, b, g = (p[f"{frame}_{k}"] for k in FRAME_KEYS)
+    return tr(x, y, z) @ rz(math.radians(a)) @ ry(math.radians(b)) @ rx(math.radians(g))
+
+
+def mdh_points(
+    p: dict[str, float],
+    q_deg: np.ndarray,
+    r_mm: np.ndarray | None = None,
+    tau_nm: np.ndarray | None = None,
+) -> np.ndarray:
+    """World positions (N, 3), mm, of the points r_mm (N, 3; default the TCP) in the TCP
+    frame at joints q_deg (N, 6): the chain of thesis eq. 3.9,
+    base · Π [Rx(alpha) Tx(a) Ry(beta) Rz(q + theta + c·tau) Tz(d)] · tool, written here
+    from the parameters by name (no trical). tau_nm (N, 6): joint torques for the
+    compliance term (None: no compliance)."""
+    q = np.radians(np.asarray(q_deg, dtype=float))
+    n = q.shape[0]
+    t = _batch(n, _frame(p, "base")).copy()
+    for i in range(6):
+        alpha, a, beta, theta, d, c = joint_param_names(i)
+        fixed = rx(math.radians(p[alpha])) @ tr(p[a], 0, 0) @ ry(math.radians(p[beta]))
+        th = q[:, i] + math.radians(p[theta])
+        if tau_nm is not None:
+            th = th + np.radians(p[c] * tau_nm[:, i])
+        t = t @ fixed @ _rz_many(th) @ tr(0, 0, p[d])
+    t = t @ _frame(p, "tool")
+    r = np.zeros((n, 3)) if r_mm is None else np.asarray(r_mm, dtype=float)
+    return np.einsum("nij,nj->ni", t[:, :3, :3], r) + t[:, :3, 3]
+
+
+# --- the thesis' Table 5.1, read straight from data/reference/thesis-tables.toml ---------
+
+
+def table_5_1(tables: Path) -> dict[str, float]:
+    """Table 5.1's "Identified" column by trical's parameter names (mm, deg, deg/Nm),
+    read with tomllib from the transcribed thesis tables (not from a model file)."""
+    t = load_toml(tables)
+    mdh, base = t["identified_mdh"], t["identified_base"]
+    out: dict[str, float] = {}
+    for i in range(6):
+        out[f"alpha{i}"] = float(mdh["alpha_deg"][i])
+        out[f"a{i}"] = float(mdh["a_mm"][i])
+        out[f"d{i + 1}"] = float(mdh["d_mm"][i])
+        out[f"theta{i + 1}"] = float(mdh["theta_offset_deg"][i])
+        out[f"beta{i}"] = float(mdh["beta_deg"][i])
+        out[f"c{i + 1}"] = float(mdh["compliance_deg_per_nm"][i])
+    for k, v in zip(("x", "y", "z"), base["xyz_mm"]):
+        out[f"base_{k}"] = float(v)
+    for k, v in zip(("alpha", "beta", "gamma"), base["zyx_deg"]):
+        out[f"base_{k}"] = float(v)
+    return out

@@ -24,7 +24,13 @@ def expected_names() -> list[str]:
 
 def test_exceptions_hierarchy() -> None:
     assert issubclass(trical.TricalError, Exception)
-    for e in (trical.ModelError, trical.KinematicsError, trical.TricalIOError):
+    for e in (
+        trical.ModelError,
+        trical.KinematicsError,
+        trical.MeasurementError,
+        trical.IdentificationError,
+        trical.TricalIOError,
+    ):
         assert issubclass(e, trical.TricalError)
         assert e.__module__ == "trical"
     assert trical.ModelError is trical._trical.ModelError
@@ -229,3 +235,16 @@ def test_results_are_fresh_float_arrays(nominal_path: Path) -> None:
     assert robot.holding_torques(q).shape == (6,)
     assert robot.holding_torques_many(np.tile(q, (3, 1))).shape == (3, 6)
     assert robot.joint_limits_deg().shape == (6, 2)
+
+
+def test_everything_native_is_exported() -> None:
+    """Every public name of the native module is in trical.__all__ (the simulation
+    functions in trical.simulate), and every name in __all__ exists."""
+    for name in trical.__all__:
+        assert hasattr(trical, name), name
+    for name in trical.simulate.__all__:
+        assert hasattr(trical.simulate, name), name
+    native = {n for n in dir(trical._trical) if not n.startswith("_")}
+    simulated = {n for n in native if n.startswith("simulate_")}
+    assert simulated == {f"simulate_{n}" for n in trical.simulate.__all__}
+    assert native - simulated <= set(trical.__all__), native - simulated - set(trical.__all__)

@@ -56,6 +56,27 @@ def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
                     print(e, flags, names)
                 return float(many[0, 0, 3]) + robot.get("d1") + len(robot.name)
 
+            def calibrate(robot: trical.Robot, art_path: str, csv_path: str) -> trical.Robot:
+                art: trical.Artifact = trical.Artifact.from_toml(art_path)
+                c: npt.NDArray[np.float64] = art.centre(art.ids[0])
+                meas = trical.Measurements.from_csv(csv_path)
+                ids: npt.NDArray[np.int64] = meas.ball
+                more = trical.Measurements.from_arrays(ids, meas.q_deg, meas.r_mm + c[0])
+                truth = trical.simulate.true_robot(robot, 1, magnitudes={"length_mm": 0.1})
+                pts: trical.Points = trical.simulate.tracker_points(truth, 40, seed=2)
+                sim = trical.simulate.ball_measurements(truth, art, 5, noise_free=True)
+                try:
+                    res = trical.identify(
+                        robot, art, more, pts, parameters=["a2", "d4"], truncate=True
+                    )
+                except trical.IdentificationError as e:
+                    raise RuntimeError(str(e)) from e
+                rows: list[dict[str, object]] = res.parameter_table()
+                dropped: list[list[str]] = res.truncated
+                std: npt.NDArray[np.float64] = res.std
+                print(rows, dropped, std, res.report["iterations"], len(sim), res.rms_mm)
+                return res.robot
+
             def wrong(robot: trical.Robot) -> None:
                 robot.fk_many(1, 2)  # E: too many arguments
             """

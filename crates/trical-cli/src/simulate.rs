@@ -124,7 +124,7 @@ pub fn run(cmd: &SimulateCmd) -> anyhow::Result<()> {
             out,
         } => {
             let t = trical_io::read_robot(truth)?;
-            let p = sim::tracker_points(&t, *n, *margin_deg, &noise(*noise_free), *seed);
+            let p = sim::tracker_points(&t, *n, *margin_deg, &noise(*noise_free), *seed)?;
             trical_io::measurements::write_point_csv(out, &p)?;
             eprintln!("{} points written to {}", p.len(), out.display());
         }

@@ -471,9 +471,18 @@ fn rank_check(
         .iter()
         .map(|&k| vec![params[k].name().to_string()])
         .collect();
+    // Directions over the same parameters (several dropped directions of one group) are
+    // reported once.
     for &c in &null {
         let d = direction_names(svd, params, c);
-        if !names.contains(&d) {
+        let mut key = d.clone();
+        key.sort();
+        let seen = names.iter().any(|n| {
+            let mut k = n.clone();
+            k.sort();
+            k == key
+        });
+        if !seen {
             names.push(d);
         }
     }

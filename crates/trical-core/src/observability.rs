@@ -47,3 +47,33 @@ impl Observability {
         }
     }
 }
+
+/// The indices of a matrix given row-major (`rows` × `cols`) for `n_poses` poses, from its
+/// singular values (faer's SVD); no scaling is applied.
+pub fn of_matrix(
+    data: &[f64],
+    rows: usize,
+    cols: usize,
+    n_poses: usize,
+) -> crate::Result<Observability> {
+    if data.len() != rows * cols || rows == 0 || cols == 0 {
+        return Err(crate::CoreError::InvalidOption {
+            name: "matrix".into(),
+            reason: format!("{} values for a {rows} × {cols} matrix", data.len()),
+        });
+    }
+    if data.iter().any(|v| !v.is_finite()) {
+        return Err(crate::CoreError::NotFinite {
+            what: "observability matrix".into(),
+            value: f64::NAN,
+        });
+    }
+    // Row-major rows × cols is column-major cols × rows: the transpose, same singular values.
+    let a = faer::MatRef::from_column_major_slice(data, cols, rows);
+    let s = a
+        .singular_values()
+        .map_err(|e| crate::CoreError::Numerical {
+            what: format!("SVD ({e:?})"),
+        })?;
+    Ok(Observability::from_singular_values(&s, n_poses))
+}

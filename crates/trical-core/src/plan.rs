@@ -419,3 +419,29 @@ pub fn plan(
         travel_s,
     })
 }
+
+/// O1…O5 of the identification Jacobian at joint sets `qs` (rad; the TCP point, r = 0, on
+/// `model`) for `params`, columns scaled by their RMS over these poses.
+pub fn observability_at(
+    model: &RobotModel,
+    qs: &[Joints],
+    params: &[ParamId],
+) -> Result<Observability> {
+    if qs.is_empty() || params.is_empty() {
+        return Err(CoreError::InvalidOption {
+            name: "poses".into(),
+            reason: "observability needs at least one pose and one parameter".into(),
+        });
+    }
+    let cands: Vec<Candidate> = qs
+        .iter()
+        .map(|q| Candidate {
+            ball_index: 0,
+            probe: *q,
+            approach: *q,
+        })
+        .collect();
+    let pool = pool_blocks(model, &cands, params, 1);
+    let sel: Vec<usize> = (0..qs.len()).collect();
+    observability_of(&pool, &sel)
+}

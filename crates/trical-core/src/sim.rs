@@ -62,6 +62,18 @@ pub fn true_robot(
     mag: &ErrorMagnitudes,
     seed: u64,
 ) -> Result<RobotModel> {
+    for (name, v) in [
+        ("length_mm", mag.length_mm),
+        ("angle_deg", mag.angle_deg),
+        ("beta_deg", mag.beta_deg),
+        ("base_mm", mag.base_mm),
+        ("base_deg", mag.base_deg),
+        ("tool_mm", mag.tool_mm),
+        ("tool_deg", mag.tool_deg),
+        ("compliance_deg_per_nm", mag.compliance_deg_per_nm),
+    ] {
+        check_magnitude(name, v)?;
+    }
     let mut rng = StdRng::seed_from_u64(seed);
     let mut m = nominal.clone();
     for &p in params {
@@ -112,13 +124,21 @@ impl Default for Noise {
     }
 }
 
+/// A normal draw with standard deviation `sigma`. Always consumes the same amount of the
+/// random stream, so a seed gives the same poses with and without noise.
 fn gauss(rng: &mut StdRng, sigma: f64) -> f64 {
-    if sigma > 0.0 {
-        Normal::new(0.0, sigma)
-            .map(|n| n.sample(rng))
-            .unwrap_or(0.0)
+    let z: f64 = Normal::new(0.0, 1.0).map(|n| n.sample(rng)).unwrap_or(0.0);
+    if sigma > 0.0 { z * sigma } else { 0.0 }
+}
+
+fn check_magnitude(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
     } else {
-        0.0
+        Err(CoreError::InvalidOption {
+            name: name.into(),
+            reason: format!("{v} must be a finite number ≥ 0"),
+        })
     }
 }
 
@@ -250,12 +270,22 @@ pub fn tracker_points(
     margin_deg: f64,
     noise: &Noise,
     seed: u64,
-) -> Vec<PointMeasurement> {
+) -> Result<Vec<PointMeasurement>> {
     let chain = Chain::new(truth);
+    check_magnitude("margin_deg", margin_deg)?;
+    let margin = margin_deg.to_radians();
+    if let Some(k) = (0..6).find(|&k| chain.limits[k][1] - chain.limits[k][0] <= 2.0 * margin) {
+        return Err(CoreError::InvalidOption {
+            name: "margin_deg".into(),
+            reason: format!(
+                "a margin of {margin_deg}° leaves nothing of joint {}'s range",
+                k + 1
+            ),
+        });
+    }
     let mut rng = StdRng::seed_from_u64(seed);
     let mut ws = Workspace::new();
-    let margin = margin_deg.to_radians();
-    (0..n)
+    Ok((0..n)
         .map(|_| {
             let q_act: Joints = std::array::from_fn(|i| {
                 let l = chain.limits[i];
@@ -269,7 +299,7 @@ pub fn tracker_points(
                 xyz: std::array::from_fn(|a| p[a] + gauss(&mut rng, noise.tracker_mm)),
             }
         })
-        .collect()
+        .collect())
 }
 
 /// TriCal measurements on the true robot at given poses: each `(ball id, q)` is a pose

@@ -110,7 +110,7 @@ fn off_centre_poses_with_residual_readings_recover_table_5_1() {
 #[test]
 fn tracker_points_alone_recover_table_5_1() {
     let (nominal, truth) = (common::nominal(), common::thesis());
-    let pts = sim::tracker_points(&truth, 80, 10.0, &Noise::NONE, 3);
+    let pts = sim::tracker_points(&truth, 80, 10.0, &Noise::NONE, 3).unwrap();
     let obs = point_observations(&pts, 0.015).unwrap();
     let ids = nominal.identified_parameters();
     let res = identify(&nominal, &obs, &ids, &IdentifyOptions::default()).unwrap();

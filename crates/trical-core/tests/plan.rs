@@ -201,7 +201,7 @@ fn identification_from_planned_poses_validates_better_than_from_random_pool_pose
         let truth =
             sim::true_robot(&nominal, &params, &ErrorMagnitudes::default(), 100 + seed).unwrap();
         let validate = |cal: &trical_core::RobotModel| {
-            let pts = sim::tracker_points(&truth, 300, 10.0, &Noise::NONE, 500 + seed);
+            let pts = sim::tracker_points(&truth, 300, 10.0, &Noise::NONE, 500 + seed).unwrap();
             let obs = point_observations(&pts, 1.0).unwrap();
             let c = Chain::new(cal);
             obs.iter()

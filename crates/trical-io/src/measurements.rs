@@ -14,6 +14,7 @@ use crate::files::{IoError, read_text, write_atomic};
 
 /// A parsed table: header names and (line number, fields) rows.
 struct Table<'a> {
+    header_line: usize,
     header: Vec<&'a str>,
     rows: Vec<(usize, Vec<&'a str>)>,
 }
@@ -24,10 +25,11 @@ fn table(text: &str) -> Result<Table<'_>, (usize, String)> {
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((_, header)) = lines.next() else {
+    let Some((header_line, header)) = lines.next() else {
         return Err((1, "empty file: a header line is required".into()));
     };
     Ok(Table {
+        header_line,
         header: header.split(',').map(str::trim).collect(),
         rows: lines
             .map(|(n, l)| (n, l.split(',').map(str::trim).collect()))
@@ -39,7 +41,7 @@ impl Table<'_> {
     fn col(&self, name: &str) -> Result<usize, (usize, String)> {
         self.header.iter().position(|h| *h == name).ok_or_else(|| {
             (
-                1,
+                self.header_line,
                 format!(
                     "header has no column `{name}` (found: {})",
                     self.header.join(",")
@@ -253,6 +255,9 @@ mod tests {
         assert!(e.1.contains("missing column `q4`"), "{}", e.1);
         let e = parse_ball_csv("q1,q2\n").unwrap_err();
         assert!(e.1.contains("`ball`"), "{}", e.1);
+        // The header's own line, after comments.
+        let e = parse_ball_csv("# a comment\n\nball,q1\n").unwrap_err();
+        assert_eq!(e.0, 3, "{}", e.1);
         let e = parse_point_csv("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,2,abc\n").unwrap_err();
         assert_eq!(e.0, 2);
         assert!(e.1.contains("`z`"), "{}", e.1);

@@ -67,7 +67,7 @@ pub struct Report {
     pub parameters: Vec<ParameterLine>,
     /// A-posteriori σ factor √(SSR_w/(3n − m)).
     pub sigma_factor: f64,
-    /// Number of ball and point measurements.
+    /// Number of ball measurements.
     pub n_ball: usize,
     /// Number of point measurements.
     pub n_point: usize,

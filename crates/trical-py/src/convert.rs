@@ -163,3 +163,54 @@ pub fn config_strs(c: &Config) -> (&'static str, &'static str, &'static str) {
         },
     )
 }
+
+/// N rows of K finite values (shape `(N, K)`); `desc` says what a row holds, for errors.
+pub fn rows_of<const K: usize>(
+    a: &ArrayViewD<'_, f64>,
+    what: &str,
+    desc: &str,
+) -> PyResult<Vec<[f64; K]>> {
+    let shape = a.shape();
+    if shape.len() != 2 || shape[1] != K {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected an (N, {K}) array of {desc}, got shape {}",
+            shape_str(shape)
+        )));
+    }
+    let a = a
+        .view()
+        .into_dimensionality::<Ix2>()
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?;
+    a.rows()
+        .into_iter()
+        .enumerate()
+        .map(|(r, row)| {
+            let mut out = [0.0; K];
+            for (i, v) in out.iter_mut().enumerate() {
+                let x = row[i];
+                if !x.is_finite() {
+                    return Err(not_finite(what, &format!("[{r}, {i}]"), x));
+                }
+                *v = x;
+            }
+            Ok(out)
+        })
+        .collect()
+}
+
+/// A 1-D array of N values (shape `(N,)`), not checked for finiteness.
+pub fn vector_of(a: &ArrayViewD<'_, f64>, what: &str, desc: &str) -> PyResult<Vec<f64>> {
+    if a.ndim() != 1 {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a 1-D array of {desc}, shape (N,), got shape {}",
+            shape_str(a.shape())
+        )));
+    }
+    Ok(a.iter().copied().collect())
+}
+
+/// Radians to an (N, 6) array of degrees.
+pub fn joint_rows_to_deg<'a>(qs: impl ExactSizeIterator<Item = &'a Joints>) -> Array2<f64> {
+    let rows: Vec<[f64; 6]> = qs.map(|q| q.map(f64::to_degrees)).collect();
+    Array2::from(rows)
+}

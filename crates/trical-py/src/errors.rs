@@ -3,13 +3,32 @@
 //! ```text
 //! Exception
 //! └── TricalError
-//!     ├── ModelError       model file syntax / invalid value / unknown parameter
-//!     ├── KinematicsError  unreachable, singular, outside limits, no convergence, not analytic
-//!     └── TricalIOError    a file could not be read or written
+//!     ├── ModelError           model or artifact syntax / invalid value / unknown parameter
+//!     ├── KinematicsError      unreachable, singular, outside limits, no convergence, not analytic
+//!     ├── MeasurementError     a malformed measurement CSV row, a ball the artifact lacks
+//!     ├── IdentificationError  rank deficiency, too few measurements, invalid option, numerics
+//!     └── TricalIOError        a file could not be read or written
 //! ```
 //!
-//! Bad call arguments (wrong shapes, NaN joint values, a non-rigid pose matrix) are Python's
-//! own `ValueError`: they are mistakes of the caller, not of the model or the arm.
+//! | Rust error                                                        | Python exception      |
+//! |-------------------------------------------------------------------|-----------------------|
+//! | `CoreError::ModelSyntax`, `ModelInvalid`, `UnknownParameter`      | `ModelError`          |
+//! | `CoreError::Unreachable`, `Singular`, `OutsideLimits`,            | `KinematicsError`     |
+//! | `NotAnalytic`, `NoConvergence`                                    |                       |
+//! | `CoreError::UnknownBall`                                          | `MeasurementError`    |
+//! | `CoreError::RankDeficient`, `TooFewMeasurements`, `InvalidOption`,| `IdentificationError` |
+//! | `Numerical`                                                       |                       |
+//! | `CoreError::NotFinite`                                            | `ValueError`          |
+//! | `IoError::Read`, `IoError::Write`                                 | `TricalIOError`       |
+//! | `IoError::Csv` (path and line in the message)                     | `MeasurementError`    |
+//! | `IoError::Invalid` (path in the message)                          | as its core error     |
+//!
+//! The matches are exhaustive on purpose: a variant added to core or io does not compile
+//! here until it has a row in this table.
+//!
+//! Bad call arguments (wrong shapes, NaN joint values, a non-rigid pose matrix, a negative
+//! σ) are Python's own `ValueError`: they are mistakes of the caller, not of the model, the
+//! measurements or the arm.
 
 use pyo3::PyErr;
 use pyo3::exceptions::{PyException, PyValueError};
@@ -26,7 +45,7 @@ pyo3::create_exception!(
     trical,
     ModelError,
     TricalError,
-    "The robot model is malformed or invalid, or a parameter name is unknown."
+    "The robot model (or artifact) is malformed or invalid, or a parameter name is unknown."
 );
 pyo3::create_exception!(
     trical,
@@ -37,14 +56,28 @@ pyo3::create_exception!(
 );
 pyo3::create_exception!(
     trical,
+    MeasurementError,
+    TricalError,
+    "Measurements are malformed (a bad CSV row: the message names the file and the line) \
+     or name a ball the artifact does not have."
+);
+pyo3::create_exception!(
+    trical,
+    IdentificationError,
+    TricalError,
+    "Identification failed: the measurements leave parameters undetermined (the message \
+     names them), there are too few measurements, an option is invalid, or the linear \
+     algebra failed."
+);
+pyo3::create_exception!(
+    trical,
     TricalIOError,
     TricalError,
     "A file could not be read or written; the message names the path."
 );
 
-/// The Python exception of a core error, carrying its `Display` message.
-pub fn core_err(e: CoreError) -> PyErr {
-    let msg = e.to_string();
+/// The Python exception class of a core error, given the message to carry.
+fn core_class(e: &CoreError, msg: String) -> PyErr {
     match e {
         CoreError::ModelSyntax { .. }
         | CoreError::ModelInvalid { .. }
@@ -54,11 +87,19 @@ pub fn core_err(e: CoreError) -> PyErr {
         | CoreError::OutsideLimits { .. }
         | CoreError::NotAnalytic { .. }
         | CoreError::NoConvergence { .. } => KinematicsError::new_err(msg),
+        CoreError::UnknownBall { .. } => MeasurementError::new_err(msg),
+        CoreError::RankDeficient { .. }
+        | CoreError::TooFewMeasurements { .. }
+        | CoreError::InvalidOption { .. }
+        | CoreError::Numerical { .. } => IdentificationError::new_err(msg),
         CoreError::NotFinite { .. } => PyValueError::new_err(msg),
-        // Identification errors (unknown ball, rank deficiency, too few measurements, …)
-        // and any variant core adds later: the base class, with core's message.
-        _ => TricalError::new_err(msg),
     }
+}
+
+/// The Python exception of a core error, carrying its `Display` message.
+pub fn core_err(e: CoreError) -> PyErr {
+    let msg = e.to_string();
+    core_class(&e, msg)
 }
 
 /// The Python exception of a core error met while changing the model: every error there
@@ -67,13 +108,15 @@ pub fn model_err(e: CoreError) -> PyErr {
     ModelError::new_err(e.to_string())
 }
 
-/// The Python exception of an I/O error; its message names the path.
+/// The Python exception of an I/O error; its message names the path (and the line).
 pub fn io_err(e: IoError) -> PyErr {
     let msg = e.to_string();
     match e {
         IoError::Read { .. } | IoError::Write { .. } => TricalIOError::new_err(msg),
-        // A file that was read but whose content core refused: a model error, the message
-        // prefixed with the path.
-        IoError::Invalid { .. } => ModelError::new_err(msg),
+        // A CSV row that does not parse or holds a non-finite value: bad measurement data.
+        IoError::Csv { .. } => MeasurementError::new_err(msg),
+        // A file that was read but whose content core refused: the class of core's error
+        // (a model or artifact error), the message prefixed with the path.
+        IoError::Invalid { problem, .. } => core_class(&problem, msg),
     }
 }

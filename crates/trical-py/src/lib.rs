@@ -1,22 +1,34 @@
 //! `trical._trical`: the native module of the `trical` Python package.
 //!
-//! A thin layer over `trical-core` (models, FK, IK, holding torques) and `trical-io`
-//! (model files): numpy arrays in millimetres and degrees on the Python side, radians
-//! inside; every core and I/O error becomes a `trical.TricalError` subclass carrying the
-//! Rust message. The package's public face is `python/trical/__init__.py`; the types are
-//! in `python/trical/_trical.pyi`.
+//! A thin layer over `trical-core` (models, FK, IK, holding torques, identification,
+//! simulation) and `trical-io` (model, artifact and measurement files, the identification
+//! report): numpy arrays in millimetres and degrees on the Python side, radians inside;
+//! every core and I/O error becomes a `trical.TricalError` subclass carrying the Rust
+//! message (the table is in `errors.rs`). The package's public face is
+//! `python/trical/__init__.py` (and `trical.simulate`); the types are in
+//! `python/trical/_trical.pyi`.
 
+mod artifact;
 mod convert;
 mod errors;
+mod identify;
+mod measurements;
 mod robot;
+mod sim;
 
 use pyo3::prelude::*;
 
-pub use errors::{KinematicsError, ModelError, TricalError, TricalIOError};
+pub use artifact::Artifact;
+pub use errors::{
+    IdentificationError, KinematicsError, MeasurementError, ModelError, TricalError, TricalIOError,
+};
+pub use identify::{IdentifyResult, identify_py};
+pub use measurements::{Measurements, Points};
 pub use robot::Robot;
 
 /// TriCal robot calibration: MDH+β robot models, forward kinematics with joint
-/// compliance, analytic and numerical inverse kinematics, static holding torques.
+/// compliance, analytic and numerical inverse kinematics, static holding torques,
+/// parameter identification from TriCal ball measurements and tracker points, simulation.
 /// Millimetres and degrees on the outside.
 #[pymodule]
 fn _trical(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -26,10 +38,28 @@ fn _trical(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "PARAMETER_NAMES",
         pyo3::types::PyTuple::new(py, trical_core::params::NAMES)?,
     )?;
+    m.add(
+        "DEFAULT_SIGMA_BALL_MM",
+        trical_core::observation::DEFAULT_SIGMA_BALL_MM,
+    )?;
+    m.add(
+        "DEFAULT_SIGMA_POINT_MM",
+        trical_core::observation::DEFAULT_SIGMA_POINT_MM,
+    )?;
     m.add_class::<Robot>()?;
+    m.add_class::<Artifact>()?;
+    m.add_class::<Measurements>()?;
+    m.add_class::<Points>()?;
+    m.add_class::<IdentifyResult>()?;
+    m.add_function(wrap_pyfunction!(identify::identify_py, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate_true_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate_ball_measurements, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate_tracker_points, m)?)?;
     m.add("TricalError", py.get_type::<TricalError>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;
     m.add("KinematicsError", py.get_type::<KinematicsError>())?;
+    m.add("MeasurementError", py.get_type::<MeasurementError>())?;
+    m.add("IdentificationError", py.get_type::<IdentificationError>())?;
     m.add("TricalIOError", py.get_type::<TricalIOError>())?;
     Ok(())
 }

@@ -18,7 +18,7 @@ use crate::convert::{
 use crate::errors::{core_err, io_err, model_err};
 
 /// Array-like input of floats of any shape (lists, tuples, arrays of any numeric dtype).
-type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+pub(crate) type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
 /// A six-axis robot model (MDH+β chain, base and tool frames, masses, payload, joint
 /// compliances) with forward and inverse kinematics and static holding torques.
@@ -33,9 +33,15 @@ pub struct Robot {
 }
 
 impl Robot {
-    fn from_model(model: RobotModel) -> Robot {
+    /// A Robot of a core model (the chain compiled once).
+    pub(crate) fn from_model(model: RobotModel) -> Robot {
         let chain = Chain::new(&model);
         Robot { model, chain }
+    }
+
+    /// The core model.
+    pub(crate) fn model(&self) -> &RobotModel {
+        &self.model
     }
 
     fn solve(&self, py: Python<'_>, pose: &ArrayIn<'_>) -> PyResult<Vec<IkSolution>> {

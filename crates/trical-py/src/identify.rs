@@ -1,0 +1,348 @@
+//! `trical.identify` and `trical.IdentifyResult`: parameter identification from TriCal
+//! ball measurements and/or 3-D points, without the GIL; the report of `trical identify`.
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use trical_core::observation::{ball_observations, point_observations};
+use trical_core::{Identification, IdentifyOptions, Observation, ParamId, RobotModel, identify};
+use trical_io::report::Report;
+
+use crate::artifact::Artifact;
+use crate::errors::core_err;
+use crate::measurements::{Measurements, Points};
+use crate::robot::Robot;
+
+/// The parameter list of `identify`: names (str) → ids; None → the model's `[identify]`.
+pub(crate) fn parameter_ids(
+    model: &RobotModel,
+    parameters: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<ParamId>> {
+    let Some(obj) = parameters else {
+        return Ok(model.identified_parameters());
+    };
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(PyTypeError::new_err(
+            "parameters: expected a list of parameter names, got a single str",
+        ));
+    }
+    let mut ids: Vec<ParamId> = Vec::new();
+    for item in obj.try_iter().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "parameters: expected a list of parameter names, got {}",
+            obj.get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        ))
+    })? {
+        let item = item?;
+        let name: String = item.extract().map_err(|_| {
+            PyTypeError::new_err(format!("parameters: names must be str, got {item}"))
+        })?;
+        let id = ParamId::parse(&name).map_err(core_err)?;
+        if ids.contains(&id) {
+            return Err(PyValueError::new_err(format!(
+                "parameters: `{name}` is listed twice"
+            )));
+        }
+        ids.push(id);
+    }
+    Ok(ids)
+}
+
+// The literal defaults of `identify` (literal so that Python's signature shows them) are
+// core's.
+const _: () = assert!(trical_core::observation::DEFAULT_SIGMA_BALL_MM == 0.01);
+const _: () = assert!(trical_core::observation::DEFAULT_SIGMA_POINT_MM == 0.015);
+
+fn positive(what: &str, v: f64) -> PyResult<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what}: {v} is not a positive number"
+        )))
+    }
+}
+
+/// The result of :func:`identify`: the calibrated robot, the identified parameters with
+/// their standard deviations, the residuals and the report. Immutable.
+///
+/// Units: parameters in their outside units (mm, deg, deg/Nm; see `units`), residuals
+/// and their statistics in mm.
+#[pyclass(module = "trical", name = "IdentifyResult", frozen)]
+#[derive(Debug)]
+pub struct IdentifyResult {
+    robot: Py<Robot>,
+    id: Identification,
+    report_json: String,
+}
+
+impl IdentifyResult {
+    fn column<'py>(
+        &self,
+        py: Python<'py>,
+        f: impl Fn(&trical_core::Estimate) -> f64,
+    ) -> Bound<'py, PyArray1<f64>> {
+        self.id
+            .estimates
+            .iter()
+            .map(f)
+            .collect::<Array1<f64>>()
+            .into_pyarray(py)
+    }
+}
+
+#[pymethods]
+impl IdentifyResult {
+    /// The calibrated robot: the starting model with the identified parameters replaced
+    /// (every other parameter unchanged).
+    #[getter]
+    fn robot(&self, py: Python<'_>) -> Py<Robot> {
+        self.robot.clone_ref(py)
+    }
+
+    /// The identified parameters' names, in the order of `nominal`, `identified`, `std`.
+    #[getter]
+    fn names(&self) -> Vec<&'static str> {
+        self.id.estimates.iter().map(|e| e.id.name()).collect()
+    }
+
+    /// The unit of each identified parameter: `"mm"`, `"deg"` or `"deg/Nm"`.
+    #[getter]
+    fn units(&self) -> Vec<&'static str> {
+        self.id
+            .estimates
+            .iter()
+            .map(|e| e.id.unit().symbol())
+            .collect()
+    }
+
+    /// The parameters' values in the starting model, shape (m,), their units.
+    #[getter]
+    fn nominal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.column(py, |e| e.nominal)
+    }
+
+    /// The identified values, shape (m,), their units.
+    #[getter]
+    fn identified<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.column(py, |e| e.identified)
+    }
+
+    /// The standard deviations of the identified values, shape (m,), their units (from
+    /// the covariance scaled by the a-posteriori σ factor).
+    #[getter]
+    fn std<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.column(py, |e| e.std)
+    }
+
+    /// Residual `target − predicted` of every measurement at the solution, mm, shape
+    /// (N, 3): the ball measurements first (in their order), then the points.
+    #[getter]
+    fn residuals_mm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let rows: Vec<[f64; 3]> = self
+            .id
+            .residuals
+            .iter()
+            .map(|r| [r[0], r[1], r[2]])
+            .collect();
+        Array2::from(rows).into_pyarray(py)
+    }
+
+    /// Gauss–Newton iterations done.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.id.iterations
+    }
+
+    /// Whether a stopping rule (step or cost) was met before `max_iterations`.
+    #[getter]
+    fn converged(&self) -> bool {
+        self.id.converged
+    }
+
+    /// RMS of the residual norms at the solution, mm.
+    #[getter]
+    fn rms_mm(&self) -> f64 {
+        self.id.rms_mm
+    }
+
+    /// The largest residual norm at the solution, mm.
+    #[getter]
+    fn max_mm(&self) -> f64 {
+        self.id.max_mm
+    }
+
+    /// The a-posteriori σ factor √(SSR_w / (3N − m)): ≈ 1 when the σ's given are right.
+    #[getter]
+    fn sigma_factor(&self) -> f64 {
+        self.id.sigma_factor
+    }
+
+    /// The scaled singular values of the identification Jacobian at the solution,
+    /// largest first (dimensionless).
+    #[getter]
+    fn singular_values<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.id.singular_values.clone().into_pyarray(py)
+    }
+
+    /// The observability indices O1..O5 at the solution, `{"O1": …, …, "O5": …}`.
+    #[getter]
+    fn observability<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let o = &self.id.observability;
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("O1", o.O1),
+            ("O2", o.O2),
+            ("O3", o.O3),
+            ("O4", o.O4),
+            ("O5", o.O5),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Parameter pairs whose correlation exceeds 0.95 in magnitude: `(a, b, r)` tuples.
+    #[getter]
+    fn correlations(&self) -> Vec<(String, String, f64)> {
+        self.id.correlations.clone()
+    }
+
+    /// The directions a truncated SVD dropped, each as the parameters it involves
+    /// (largest share first); empty for a full-rank solution.
+    #[getter]
+    fn truncated(&self) -> Vec<Vec<String>> {
+        self.id.truncated.clone()
+    }
+
+    /// The identification report as a dict: the content of `report_json()` (what
+    /// `trical identify --report` writes; docs/formats.md). A new dict on each access.
+    #[getter]
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?
+            .getattr("loads")?
+            .call1((self.report_json.as_str(),))
+    }
+
+    /// The identification report as JSON text (the `report.json` format).
+    fn report_json(&self) -> String {
+        self.report_json.clone()
+    }
+
+    /// One dict per identified parameter: `{"name", "unit", "nominal", "identified",
+    /// "change", "std"}`, values in the parameter's unit (`change` = identified − nominal).
+    fn parameter_table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for e in &self.id.estimates {
+            let d = PyDict::new(py);
+            d.set_item("name", e.id.name())?;
+            d.set_item("unit", e.id.unit().symbol())?;
+            d.set_item("nominal", e.nominal)?;
+            d.set_item("identified", e.identified)?;
+            d.set_item("change", e.identified - e.nominal)?;
+            d.set_item("std", e.std)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "IdentifyResult(parameters={}, measurements={}, iterations={}, converged={}, \
+             rms_mm={:.3e}, max_mm={:.3e})",
+            self.id.estimates.len(),
+            self.id.residuals.len(),
+            self.id.iterations,
+            if self.id.converged { "True" } else { "False" },
+            self.id.rms_mm,
+            self.id.max_mm
+        )
+    }
+}
+
+/// Identify the parameters of `robot` (the starting, e.g. nominal, model) from TriCal ball
+/// measurements on `artifact` and/or 3-D `points`: Gauss–Newton with SVD on scaled columns
+/// and Levenberg–Marquardt damping, without the GIL.
+///
+/// Each measurement gives three equations `target = T_world_tcp(q) · r` weighted by
+/// 1/σ (`sigma_ball_mm`, `sigma_point_mm`, mm). `parameters`: names to identify (default:
+/// the model's `[identify]` list, the thesis' 31). A direction the data do not determine
+/// (scaled singular value below `rank_tolerance` × the largest) raises
+/// IdentificationError naming its parameters, unless `truncate` asks for the
+/// minimum-norm (truncated SVD) solution.
+///
+/// Raises TypeError without measurements, or with ball measurements but no artifact;
+/// ValueError for a non-positive σ or tolerance or a parameter listed twice; ModelError
+/// for an unknown parameter name; MeasurementError for a ball the artifact lacks;
+/// IdentificationError for too few measurements or undetermined parameters.
+#[pyfunction(name = "identify")]
+#[pyo3(signature = (robot, artifact=None, measurements=None, points=None, *,
+    parameters=None, sigma_ball_mm=0.01, sigma_point_mm=0.015, truncate=false,
+    max_iterations=50, rank_tolerance=1e-8))]
+#[allow(clippy::too_many_arguments)]
+pub fn identify_py(
+    py: Python<'_>,
+    robot: &Bound<'_, Robot>,
+    artifact: Option<&Bound<'_, Artifact>>,
+    measurements: Option<&Bound<'_, Measurements>>,
+    points: Option<&Bound<'_, Points>>,
+    parameters: Option<&Bound<'_, PyAny>>,
+    sigma_ball_mm: f64,
+    sigma_point_mm: f64,
+    truncate: bool,
+    max_iterations: usize,
+    rank_tolerance: f64,
+) -> PyResult<IdentifyResult> {
+    let start = robot.get().model().clone();
+    if measurements.is_none() && points.is_none() {
+        return Err(PyTypeError::new_err(
+            "identify: no measurements: pass ball `measurements` (with their `artifact`) \
+             and/or tracker `points`",
+        ));
+    }
+    let mut obs: Vec<Observation> = Vec::new();
+    if let Some(m) = measurements {
+        let Some(a) = artifact else {
+            return Err(PyTypeError::new_err(
+                "identify: ball measurements need the artifact they were taken on: pass \
+                 `artifact`",
+            ));
+        };
+        let sigma = positive("sigma_ball_mm", sigma_ball_mm)?;
+        obs = ball_observations(a.get().inner(), m.get().inner(), sigma).map_err(core_err)?;
+    }
+    if let Some(p) = points {
+        let sigma = positive("sigma_point_mm", sigma_point_mm)?;
+        obs.extend(point_observations(p.get().inner(), sigma).map_err(core_err)?);
+    }
+    if !(rank_tolerance.is_finite() && (0.0..1.0).contains(&rank_tolerance)) {
+        return Err(PyValueError::new_err(format!(
+            "rank_tolerance: {rank_tolerance} is not a number in [0, 1)"
+        )));
+    }
+    let ids = parameter_ids(&start, parameters)?;
+    let opts = IdentifyOptions {
+        max_iterations,
+        rank_tolerance,
+        truncate,
+        ..IdentifyOptions::default()
+    };
+    let (id, report_json) = py
+        .detach(|| {
+            identify(&start, &obs, &ids, &opts).map(|id| {
+                let json = Report::new(&id, &obs).to_json();
+                (id, json)
+            })
+        })
+        .map_err(core_err)?;
+    let robot = Py::new(py, Robot::from_model(id.model.clone()))?;
+    Ok(IdentifyResult {
+        robot,
+        id,
+        report_json,
+    })
+}
