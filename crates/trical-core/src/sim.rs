@@ -338,3 +338,48 @@ pub fn ball_measurements_at(
         })
         .collect()
 }
+
+/// The simulated TriCal probe: three mastered indicators with flat tips along the TCP
+/// frame's +x, +y, +z axes, pushing on a datum ball (plane–sphere contact).
+///
+/// A flat tip touches the sphere at its extreme point along the plunger axis, so reading k
+/// is the ball centre's coordinate k in the TCP frame (0 when the centre is on the TCP,
+/// after mastering) whatever the other two are — while the contact point stays on the
+/// tip (transverse offset ≤ the tip radius) and the plunger inside its stroke. Outside
+/// that the indicator answers `ERR3`, here `None`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeModel {
+    /// Flat tip radius, mm (Sylvac 11.5 mm tips).
+    pub tip_radius_mm: f64,
+    /// Plunger stroke, mm; readings are valid within ±stroke/2 of the mastered zero.
+    pub stroke_mm: f64,
+    /// Reading noise, mm.
+    pub noise_mm: f64,
+}
+
+impl Default for ProbeModel {
+    fn default() -> Self {
+        Self {
+            tip_radius_mm: 5.75,
+            stroke_mm: 12.5,
+            noise_mm: 0.0018,
+        }
+    }
+}
+
+impl ProbeModel {
+    /// The three readings (mm) for a ball centre `r` in the TCP frame, `None` for an
+    /// indicator out of contact or stroke (ERR3). `rng` draws the noise.
+    pub fn readings(&self, r: &Vector3<f64>, rng: &mut StdRng) -> [Option<f64>; 3] {
+        std::array::from_fn(|k| {
+            let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+            let transverse = r[i].hypot(r[j]);
+            let noise = gauss(rng, self.noise_mm);
+            if transverse <= self.tip_radius_mm && r[k].abs() <= self.stroke_mm / 2.0 {
+                Some(r[k] + noise)
+            } else {
+                None
+            }
+        })
+    }
+}

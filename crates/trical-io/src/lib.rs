@@ -5,9 +5,13 @@
 //! the simulated cell) will live here too.
 
 pub mod cell;
+pub mod centering;
+pub mod devices;
 pub mod files;
+pub mod kvp;
 pub mod measurements;
 pub mod plan_file;
 pub mod report;
+pub mod sylvac;
 
 pub use files::{IoError, read_artifact, read_robot, write_atomic};
