@@ -16,6 +16,12 @@ measurements (:class:`Measurements`) on a ball :class:`Artifact` and/or 3-D trac
 parameters with their standard deviations, residuals, the report). :mod:`trical.simulate`
 draws true robots and measurements taken on them.
 
+Planning: :func:`plan` chooses safe, reachable, collision-free probe poses at every ball
+(a pool checked against a :class:`Cell`'s collision model, DETMAX on O1) and returns a
+:class:`Plan` (the ``plan.json`` of ``trical plan``). :func:`observability` gives the
+observability indices O1..O5 of a robot's identification Jacobian at joint sets, and
+:func:`observability_indices` those of any matrix.
+
 Units: millimetres and degrees in every argument and result, N·m for torques, degrees per
 N·m for compliances, kg for masses. Errors are :class:`TricalError` subclasses
 (:class:`ModelError`, :class:`KinematicsError`, :class:`MeasurementError`,
@@ -29,6 +35,9 @@ NaN) raise :class:`ValueError`.
 >>> meas = trical.Measurements.from_csv("measurements.csv")  # doctest: +SKIP
 >>> result = trical.identify(robot, artifact, meas)  # doctest: +SKIP
 >>> result.robot.save_toml("calibrated.toml")  # doctest: +SKIP
+>>> cell = trical.Cell.from_toml("data/cells/thesis-cell.toml")  # doctest: +SKIP
+>>> p = trical.plan(robot, artifact, cell, per_ball=20)  # doctest: +SKIP
+>>> p.write("plan.json"); p.observability["O1"]  # doctest: +SKIP
 """
 
 from . import simulate
@@ -37,18 +46,23 @@ from ._trical import (
     DEFAULT_SIGMA_POINT_MM,
     PARAMETER_NAMES,
     Artifact,
+    Cell,
     IdentificationError,
     IdentifyResult,
     KinematicsError,
     MeasurementError,
     Measurements,
     ModelError,
+    Plan,
     Points,
     Robot,
     TricalError,
     TricalIOError,
     __version__,
     identify,
+    observability,
+    observability_indices,
+    plan,
 )
 
 __all__ = [
@@ -56,17 +70,22 @@ __all__ = [
     "DEFAULT_SIGMA_POINT_MM",
     "PARAMETER_NAMES",
     "Artifact",
+    "Cell",
     "IdentificationError",
     "IdentifyResult",
     "KinematicsError",
     "MeasurementError",
     "Measurements",
     "ModelError",
+    "Plan",
     "Points",
     "Robot",
     "TricalError",
     "TricalIOError",
     "__version__",
     "identify",
+    "observability",
+    "observability_indices",
+    "plan",
     "simulate",
 ]

@@ -6,11 +6,12 @@ conversion happens at this boundary.
 """
 
 import os
+import pathlib
 from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 import numpy.typing as npt
-from typing import Any, final
+from typing import Any, ClassVar, final
 
 from typing_extensions import TypeAlias
 
@@ -24,7 +25,12 @@ __all__ = [
     "Measurements",
     "Points",
     "IdentifyResult",
+    "Cell",
+    "Plan",
     "identify",
+    "plan",
+    "observability",
+    "observability_indices",
     "simulate_true_robot",
     "simulate_ball_measurements",
     "simulate_tracker_points",
@@ -634,4 +640,258 @@ def simulate_tracker_points(
     :raises ValueError: a negative or non-finite option or noise, an unknown noise key,
         a margin that leaves nothing of a joint's range.
     :raises TypeError: ``noise`` together with ``noise_free=True``.
+    """
+
+@final
+class Cell:
+    """A cell file (``cell.toml``, docs/formats.md): the robot model and artifact files a
+    campaign uses, the controller and the indicators, and the collision model
+    :func:`plan` checks poses against. Relative paths in the file are resolved against
+    its folder. Immutable; create one with :meth:`from_toml`.
+
+    Units: mm.
+    """
+
+    @staticmethod
+    def from_toml(path: _Path) -> Cell:
+        """Read and validate a cell TOML file.
+
+        :param path: the file (str or path-like).
+        :raises TricalIOError: the file cannot be read (the message names the path).
+        :raises ModelError: its content is malformed or invalid, e.g. a negative
+            clearance or a box with ``min_mm > max_mm`` (the message names the path).
+        """
+
+    @property
+    def path(self) -> pathlib.Path:
+        """The cell file this was read from, as given."""
+
+    @property
+    def driver(self) -> str:
+        """The robot driver: ``"kukavarproxy"`` or ``"sim"``."""
+
+    @property
+    def address(self) -> str:
+        """The controller address (``host:port``), empty if the file gives none."""
+
+    @property
+    def robot_model_path(self) -> pathlib.Path:
+        """The robot model file (``[robot] model``), resolved against the cell file's
+        folder."""
+
+    @property
+    def truth_model_path(self) -> pathlib.Path | None:
+        """``driver = "sim"`` only: the true robot model file the simulated cell moves
+        (``[robot] truth``, resolved against the cell file's folder), or None: the
+        simulated robot is the model itself."""
+
+    @property
+    def artifact_path(self) -> pathlib.Path:
+        """The artifact file (``[artifact] file``), resolved against the cell file's
+        folder."""
+
+    @property
+    def table_z_mm(self) -> float:
+        """Height of the table top in the world frame, mm: robot parts must stay above
+        it."""
+
+    @property
+    def clearance_mm(self) -> float:
+        """The distance every collision check keeps in addition to the shapes, mm."""
+
+    @property
+    def boxes(self) -> list[dict[str, Any]]:
+        """The collision boxes (axis-aligned, world frame, e.g. riser blocks): dicts
+        ``{"name": str, "min_mm": [x, y, z], "max_mm": [x, y, z]}``, mm."""
+
+    @property
+    def capsules(self) -> list[dict[str, Any]]:
+        """The collision capsules (the points within ``radius_mm`` of a segment): dicts
+        ``{"name": str, "frame": int, "from_mm": [x, y, z], "to_mm": [x, y, z],
+        "radius_mm": float}``, mm, in frame -1 (the world: cell parts such as ball
+        stems), 0 (robot base), 1..6 (link frames) or 7 (the probe, in F6)."""
+
+    def load_robot(self) -> Robot:
+        """Read the cell's robot model (:attr:`robot_model_path`).
+
+        :raises TricalIOError: the file cannot be read.
+        :raises ModelError: its content is malformed or invalid.
+        """
+
+    def load_artifact(self) -> Artifact:
+        """Read the cell's artifact (:attr:`artifact_path`).
+
+        :raises TricalIOError: the file cannot be read.
+        :raises ModelError: its content is malformed or invalid.
+        """
+
+@final
+class Plan:
+    """A probe-pose plan, the content of ``plan.json`` (docs/formats.md): the poses
+    ``trical measure`` runs, in execution order, how the pool was filtered, and the
+    observability of the chosen set. Joint values in degrees. Immutable; plans compare
+    equal when every field is equal. Create one with :func:`plan` or :meth:`from_json`.
+    """
+
+    @staticmethod
+    def from_json(path: _Path) -> Plan:
+        """Read a plan file (``plan.json``, as :meth:`write` and ``trical plan`` write it).
+
+        :param path: the file (str or path-like).
+        :raises TricalIOError: the file cannot be read (the message names the path).
+        :raises MeasurementError: it is not a plan file or holds a non-finite joint value
+            (the message names the file and the line).
+        """
+
+    def to_json(self) -> str:
+        """The plan as JSON text (the ``plan.json`` format: ``robot``, ``pool_size``,
+        ``rejected``, ``observability``, ``travel_s``, ``poses`` with ``ball``,
+        ``probe_deg``, ``approach_deg``)."""
+
+    def write(self, path: _Path) -> None:
+        """Write the plan as ``plan.json``, whole or not at all (temporary file, then
+        rename).
+
+        :raises TricalIOError: the file cannot be written (the message names the path).
+        """
+
+    @property
+    def robot(self) -> str:
+        """The name of the robot model the plan was made for."""
+
+    @property
+    def ball(self) -> _Int64Array:
+        """The ball id of each pose, shape (N,), int64."""
+
+    @property
+    def probe_deg(self) -> _Float64Array:
+        """The probe poses: joints putting the nominal TCP on the ball centre, degrees,
+        shape (N, 6)."""
+
+    @property
+    def approach_deg(self) -> _Float64Array:
+        """The approach poses: the probe orientation backed off along the approach axis
+        (the TCP frame's diagonal (1, 1, 1)/√3) by the plan's ``clearance_mm``,
+        degrees, shape (N, 6)."""
+
+    @property
+    def pool_size(self) -> int:
+        """The number of candidate poses that passed every check."""
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """The candidates dropped, by reason: ``{"joint_limits", "collision",
+        "singular", "contact", "unreachable"}`` → count."""
+
+    @property
+    def observability(self) -> dict[str, float]:
+        """O1…O5 of the chosen set, ``{"O1": …, …, "O5": …}``, the Jacobian's columns
+        scaled by their RMS over the whole pool (the scaling DETMAX compared subsets
+        with; :func:`observability` of :attr:`probe_deg` scales by these poses only and
+        so differs slightly)."""
+
+    @property
+    def travel_s(self) -> float:
+        """Estimated travel time through the probe poses in order at full axis speed, s."""
+
+    def __len__(self) -> int:
+        """The number of poses N."""
+
+    def __eq__(self, value: object, /) -> bool:
+        """Whether every field (poses, pool counts, observability, travel) is equal."""
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    """Plans are not hashable (they compare by value)."""
+
+def plan(
+    robot: Robot,
+    artifact: Artifact,
+    cell: Cell | _Path,
+    *,
+    per_ball: int = 20,
+    pool: int = 4000,
+    seed: int = 0,
+    starts: int = 4,
+    clearance_mm: float = 30.0,
+) -> Plan:
+    """Plan ``per_ball`` probe poses at every ball of ``artifact`` for the nominal
+    ``robot`` (thesis §4.1, §4.4; what ``trical plan`` does), without the GIL.
+
+    ``pool`` probe orientations are sampled over all balls (the TCP frame's diagonal
+    within 40° of straight up, a random spin about it), each giving up to 8 IK
+    branches; a candidate is kept when it is 5° inside the joint limits, away from the
+    wrist, elbow and shoulder singularities, clear of the ball's stem, and neither its
+    probe nor its approach pose collides with the cell or the robot itself. DETMAX
+    then picks ``per_ball`` poses per ball maximising O1 of the model's ``[identify]``
+    parameters, and the poses are ordered for short travel. Deterministic for a seed.
+
+    :param robot: the nominal robot model (IK, collision and Jacobians use it).
+    :param artifact: the balls (world frame, mm).
+    :param cell: a :class:`Cell` or the path of a cell file; its ``[collision]`` model
+        is used (its robot and artifact files are not read).
+    :param per_ball: poses per ball.
+    :param pool: probe orientations sampled, over all balls.
+    :param seed: the random seed of the pool and the DETMAX starts (≥ 0).
+    :param starts: DETMAX starts (the first greedy, the others random).
+    :param clearance_mm: how far approach poses are backed off the ball along the
+        approach axis, mm (not the cell's collision clearance).
+    :raises ValueError: ``per_ball``, ``pool`` or ``starts`` of 0, a negative or
+        non-finite ``clearance_mm``.
+    :raises TypeError: ``cell`` is neither a Cell nor a path.
+    :raises TricalIOError: the cell file cannot be read.
+    :raises ModelError: the cell file is malformed or invalid.
+    :raises IdentificationError: a ball has fewer candidate poses than ``per_ball``
+        (sample a larger ``pool``), too few poses for the parameters, or the linear
+        algebra failed.
+    """
+
+def observability(
+    robot: Robot,
+    q_deg: npt.ArrayLike,
+    *,
+    parameters: Iterable[str] | None = None,
+) -> dict[str, float]:
+    """The observability indices O1…O5 of the identification Jacobian of ``robot`` at
+    the joint sets ``q_deg``.
+
+    The Jacobian holds, for every pose, the derivatives of the TCP position (3 rows)
+    with respect to the parameters (one column each), in internal units: mm per mm,
+    mm per rad for angles, mm per rad/N·m for compliances (holding torques included).
+    Each column is divided by its RMS over the poses, ``‖column‖ / √N``, so that every
+    parameter counts alike whatever its unit; the indices are then those of
+    :func:`observability_indices` with ``n_poses = N``. With fewer equations than
+    parameters (3N < m) some direction is undetermined and every index is 0.
+
+    :param robot: the model the Jacobian is evaluated on.
+    :param q_deg: the joint sets, degrees, shape (N, 6).
+    :param parameters: parameter names (default: the model's ``[identify]`` list, the
+        thesis' 31).
+    :returns: ``{"O1": …, "O2": …, "O3": …, "O4": …, "O5": …}`` (dimensionless).
+    :raises ValueError: wrong shape, a non-finite value, no poses, no parameters, a
+        parameter listed twice.
+    :raises ModelError: an unknown parameter name.
+    :raises IdentificationError: the SVD failed.
+    """
+
+def observability_indices(
+    matrix: npt.ArrayLike, n_poses: int | None = None
+) -> dict[str, float]:
+    """The observability indices of a matrix (an identification Jacobian: 3 rows per
+    pose, one column per parameter), from its singular values σ1 ≥ … ≥ σm; no scaling
+    is applied (scale the columns first for a unit-free comparison):
+
+    * O1 = (σ1⋯σm)^(1/m) / √n (Borm and Meng),
+    * O2 = σmin / σmax (inverse condition number, Driels and Pathre),
+    * O3 = σmin (Nahvi et al.),
+    * O4 = σmin² / σmax (noise amplification index, Nahvi and Hollerbach),
+    * O5 = 1 / Σ 1/σi (Sun and Hollerbach).
+
+    A matrix with fewer rows than columns has σmin = 0: every index is 0.
+
+    :param matrix: shape (rows, m), finite.
+    :param n_poses: the n of O1 (default ``rows // 3``, at least 1).
+    :returns: ``{"O1": …, "O2": …, "O3": …, "O4": …, "O5": …}``, in the matrix's units
+        (O1, O3, O5), its units squared over its units (O4), dimensionless (O2).
+    :raises ValueError: not 2-D, empty, a non-finite value, ``n_poses`` < 1.
+    :raises IdentificationError: the SVD failed.
     """

@@ -37,6 +37,8 @@ def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
     example.write_text(
         textwrap.dedent(
             """
+            from pathlib import Path
+
             import numpy as np
             import numpy.typing as npt
             import trical
@@ -76,6 +78,22 @@ def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
                 std: npt.NDArray[np.float64] = res.std
                 print(rows, dropped, std, res.report["iterations"], len(sim), res.rms_mm)
                 return res.robot
+
+            def planning(robot: trical.Robot, art: trical.Artifact, cell_path: str) -> float:
+                cell: trical.Cell = trical.Cell.from_toml(cell_path)
+                z: float = cell.table_z_mm + cell.clearance_mm
+                model: Path = cell.robot_model_path
+                p: trical.Plan = trical.plan(robot, art, cell, per_ball=5, pool=800)
+                p2 = trical.plan(robot, art, Path(cell_path), seed=1, clearance_mm=20.0)
+                balls: npt.NDArray[np.int64] = p.ball
+                q: npt.NDArray[np.float64] = p.probe_deg
+                rej: dict[str, int] = p.rejected
+                p.write("plan.json")
+                back = trical.Plan.from_json(Path("plan.json"))
+                o: dict[str, float] = trical.observability(robot, q, parameters=["a2", "d4"])
+                o2 = trical.observability_indices(np.eye(6), n_poses=2)
+                print(model, balls, rej, back == p, len(p2), p.to_json()[:10])
+                return o["O1"] + o2["O5"] + p.observability["O1"] + p.travel_s + z
 
             def wrong(robot: trical.Robot) -> None:
                 robot.fk_many(1, 2)  # E: too many arguments

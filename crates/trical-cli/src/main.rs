@@ -1,11 +1,13 @@
 //! `trical`: TriCal robot calibration from the command line.
 //!
-//! Exit codes: 0 ok, 1 usage or input error (a clear message on stderr).
+//! Exit codes: 0 ok, 1 usage or input error, 3 a device or I/O failure during a campaign
+//! (a clear message on stderr in every case).
 
 mod fk;
 mod identify;
 mod ik;
 mod joints_csv;
+mod measure;
 mod plan;
 mod progress;
 mod simulate;
@@ -31,12 +33,26 @@ enum Command {
     Ik(ik::IkArgs),
     /// Identify the model's parameters from ball and/or point measurements.
     Identify(Box<identify::IdentifyArgs>),
+    /// Run a plan against the cell (approach, probe, centre, record, retract).
+    Measure(Box<measure::MeasureArgs>),
     /// Plan the probe poses: pool, collision checks, DETMAX on O1, travel order.
     Plan(Box<plan::PlanArgs>),
     /// Simulate a true robot and measurements on it.
     #[command(subcommand)]
     Simulate(simulate::SimulateCmd),
 }
+
+/// A device could not be reached or set up (exit status 3).
+#[derive(Debug)]
+pub(crate) struct DeviceFailure(pub String);
+
+impl std::fmt::Display for DeviceFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for DeviceFailure {}
 
 /// Common option: the robot model file.
 #[derive(Debug, clap::Args)]
@@ -59,14 +75,30 @@ fn main() -> ExitCode {
         Command::Fk(a) => fk::run(&a),
         Command::Ik(a) => ik::run(&a),
         Command::Identify(a) => identify::run(&a),
+        Command::Measure(a) => measure::run(&a),
         Command::Plan(a) => plan::run(&a),
         Command::Simulate(c) => simulate::run(&c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e)
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) =>
+        {
+            // The reader of our output went away (`trical … | head`): not an error.
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("trical: error: {e:#}");
-            ExitCode::from(1)
+            // Exit status 3 for a device or I/O failure during a campaign, 1 otherwise.
+            let device = e.downcast_ref::<DeviceFailure>().is_some()
+                || e.downcast_ref::<trical_io::campaign::CampaignError>()
+                    .is_some_and(|c| {
+                        !matches!(c, trical_io::campaign::CampaignError::Stopped { .. })
+                    });
+            ExitCode::from(if device { 3 } else { 1 })
         }
     }
 }

@@ -1,25 +1,10 @@
 //! The `trical` binary: output formats of docs/formats.md and exit codes.
 
+mod common;
+
+use common::{data, trical};
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data")
-        .join(rel)
-}
-
-fn trical(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_trical"))
-        .args(args)
-        .output()
-        .expect("run trical");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// The nominal model with base and tool at identity, written to a temporary folder.
 fn bare_model(dir: &Path) -> PathBuf {

@@ -1,29 +1,11 @@
 //! `trical simulate` + `trical identify` end to end, and their refusals.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data")
-        .join(rel)
-}
+use common::s;
+use common::{data, trical};
 
-fn trical(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_trical"))
-        .args(args)
-        .output()
-        .expect("run trical");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::path::Path;
 
 /// Table 5.1's identified values from the cleaned thesis tables, by parameter name.
 fn table_5_1(name: &str) -> f64 {

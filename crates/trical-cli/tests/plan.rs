@@ -1,25 +1,8 @@
 //! `trical plan`: plan.json as docs/formats.md, the poses on their balls.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data")
-        .join(rel)
-}
-
-fn trical(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_trical"))
-        .args(args)
-        .output()
-        .expect("run trical");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::{data, trical};
 
 #[test]
 fn plan_json_has_the_documented_fields_and_the_probe_poses_reach_their_balls() {

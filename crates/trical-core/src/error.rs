@@ -5,8 +5,9 @@ use thiserror::Error;
 /// Everything core can refuse. Bad input is one of these, never a panic.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CoreError {
-    /// The robot model TOML does not parse (syntax, wrong type, unknown key).
-    #[error("robot model: {message}")]
+    /// A TOML file (robot model, artifact, cell) does not parse (syntax, wrong type,
+    /// unknown key); the message says which file kind.
+    #[error("{message}")]
     ModelSyntax {
         /// The parser's message, with line and column.
         message: String,

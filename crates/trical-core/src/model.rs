@@ -130,7 +130,7 @@ impl RobotModel {
     /// Parse and validate a robot model from TOML text.
     pub fn from_toml_str(text: &str) -> Result<RobotModel> {
         let file: RobotFile = toml::from_str(text).map_err(|e| CoreError::ModelSyntax {
-            message: e.to_string().trim_end().to_string(),
+            message: format!("robot model: {}", e.to_string().trim_end()),
         })?;
         let n = file.joints.len();
         let joints: [Joint; 6] = file

@@ -322,9 +322,11 @@ pub fn observability_of(pool: &Pool, sel: &[usize]) -> Result<Observability> {
         }
     }
     let a = faer::MatRef::from_column_major_slice(&col_major, rows, m);
-    let s = a.singular_values().map_err(|e| CoreError::Numerical {
+    let mut s = a.singular_values().map_err(|e| CoreError::Numerical {
         what: format!("SVD ({e:?})"),
     })?;
+    // Fewer equations than parameters: the missing singular values are zeros.
+    s.resize(m, 0.0);
     Ok(Observability::from_singular_values(&s, sel.len()))
 }
 

@@ -20,6 +20,9 @@ pub struct RobotSection {
     pub address: String,
     /// The robot model file.
     pub model: PathBuf,
+    /// `driver = "sim"` only: the true robot the simulated cell moves (default: `model`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<PathBuf>,
 }
 
 /// `[probe]`: the three indicators.
@@ -123,10 +126,19 @@ impl Cell {
             ));
         }
         let dir = path.parent().unwrap_or(Path::new("."));
-        for p in [&mut cell.robot.model, &mut cell.artifact.file] {
+        for p in [&mut cell.robot.model, &mut cell.artifact.file]
+            .into_iter()
+            .chain(cell.robot.truth.as_mut())
+        {
             if p.is_relative() {
                 *p = dir.join(&*p);
             }
+        }
+        if !matches!(cell.robot.driver.as_str(), "sim" | "kukavarproxy") {
+            return Err(bad(
+                "robot.driver",
+                format!("`{}` is not `sim` or `kukavarproxy`", cell.robot.driver),
+            ));
         }
         Ok(cell)
     }

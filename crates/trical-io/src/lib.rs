@@ -4,6 +4,7 @@
 //! not at all. The cell drivers (Sylvac indicators, KUKAVARPROXY, the campaign runner and
 //! the simulated cell) will live here too.
 
+pub mod campaign;
 pub mod cell;
 pub mod centering;
 pub mod devices;
@@ -11,7 +12,9 @@ pub mod files;
 pub mod kvp;
 pub mod measurements;
 pub mod plan_file;
+pub mod recorder;
 pub mod report;
+pub mod simcell;
 pub mod sylvac;
 
 pub use files::{IoError, read_artifact, read_robot, write_atomic};

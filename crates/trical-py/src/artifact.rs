@@ -18,6 +18,11 @@ pub struct Artifact {
 }
 
 impl Artifact {
+    /// An Artifact of a core artifact.
+    pub(crate) fn new(inner: trical_core::Artifact) -> Artifact {
+        Artifact { inner }
+    }
+
     /// The core artifact.
     pub(crate) fn inner(&self) -> &trical_core::Artifact {
         &self.inner

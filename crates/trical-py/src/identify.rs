@@ -13,6 +13,7 @@ use trical_io::report::Report;
 use crate::artifact::Artifact;
 use crate::errors::core_err;
 use crate::measurements::{Measurements, Points};
+use crate::observability::observability_dict;
 use crate::robot::Robot;
 
 /// The parameter list of `identify`: names (str) → ids; None → the model's `[identify]`.
@@ -192,18 +193,7 @@ impl IdentifyResult {
     /// The observability indices O1..O5 at the solution, `{"O1": …, …, "O5": …}`.
     #[getter]
     fn observability<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = &self.id.observability;
-        let d = PyDict::new(py);
-        for (k, v) in [
-            ("O1", o.O1),
-            ("O2", o.O2),
-            ("O3", o.O3),
-            ("O4", o.O4),
-            ("O5", o.O5),
-        ] {
-            d.set_item(k, v)?;
-        }
-        Ok(d)
+        observability_dict(py, &self.id.observability)
     }
 
     /// Parameter pairs whose correlation exceeds 0.95 in magnitude: `(a, b, r)` tuples.

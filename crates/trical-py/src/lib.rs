@@ -1,8 +1,8 @@
 //! `trical._trical`: the native module of the `trical` Python package.
 //!
 //! A thin layer over `trical-core` (models, FK, IK, holding torques, identification,
-//! simulation) and `trical-io` (model, artifact and measurement files, the identification
-//! report): numpy arrays in millimetres and degrees on the Python side, radians inside;
+//! simulation, pose planning, observability) and `trical-io` (model, artifact, cell,
+//! measurement and plan files, the identification report): numpy arrays in millimetres and degrees on the Python side, radians inside;
 //! every core and I/O error becomes a `trical.TricalError` subclass carrying the Rust
 //! message (the table is in `errors.rs`). The package's public face is
 //! `python/trical/__init__.py` (and `trical.simulate`); the types are in
@@ -13,6 +13,8 @@ mod convert;
 mod errors;
 mod identify;
 mod measurements;
+mod observability;
+mod plan;
 mod robot;
 mod sim;
 
@@ -24,12 +26,14 @@ pub use errors::{
 };
 pub use identify::{IdentifyResult, identify_py};
 pub use measurements::{Measurements, Points};
+pub use observability::{observability_indices, observability_py};
+pub use plan::{Cell, Plan, plan_py};
 pub use robot::Robot;
 
 /// TriCal robot calibration: MDH+β robot models, forward kinematics with joint
 /// compliance, analytic and numerical inverse kinematics, static holding torques,
-/// parameter identification from TriCal ball measurements and tracker points, simulation.
-/// Millimetres and degrees on the outside.
+/// parameter identification from TriCal ball measurements and tracker points, simulation,
+/// probe-pose planning and observability indices. Millimetres and degrees on the outside.
 #[pymodule]
 fn _trical(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -51,7 +55,12 @@ fn _trical(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Measurements>()?;
     m.add_class::<Points>()?;
     m.add_class::<IdentifyResult>()?;
+    m.add_class::<Cell>()?;
+    m.add_class::<Plan>()?;
     m.add_function(wrap_pyfunction!(identify::identify_py, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::plan_py, m)?)?;
+    m.add_function(wrap_pyfunction!(observability::observability_py, m)?)?;
+    m.add_function(wrap_pyfunction!(observability::observability_indices, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_true_robot, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_ball_measurements, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_tracker_points, m)?)?;

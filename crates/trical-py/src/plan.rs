@@ -1,0 +1,343 @@
+//! `trical.Cell` (the cell file), `trical.plan` (probe-pose planning: pool, DETMAX on O1,
+//! travel order, without the GIL) and `trical.Plan` (the `plan.json` content).
+
+use std::path::PathBuf;
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use trical_core::plan::{PlanOptions, plan};
+use trical_io::plan_file::PlanFile;
+
+use crate::artifact::Artifact;
+use crate::errors::{core_err, io_err};
+use crate::observability::observability_dict;
+use crate::robot::Robot;
+
+/// A cell file (`cell.toml`, docs/formats.md): the robot model and artifact files a
+/// campaign uses, the controller and indicators, and the collision model `plan` checks
+/// poses against. Relative paths in the file are resolved against its folder. Immutable.
+#[pyclass(module = "trical", name = "Cell", frozen)]
+#[derive(Debug, Clone)]
+pub struct Cell {
+    path: PathBuf,
+    inner: trical_io::cell::Cell,
+}
+
+#[pymethods]
+impl Cell {
+    /// Read and validate a cell TOML file.
+    ///
+    /// Raises TricalIOError if the file cannot be read and ModelError if its content is
+    /// malformed or invalid (a negative clearance, a box with min > max, …); both
+    /// messages name the path.
+    #[staticmethod]
+    fn from_toml(path: PathBuf) -> PyResult<Cell> {
+        let inner = trical_io::cell::Cell::read(&path).map_err(io_err)?;
+        Ok(Cell { path, inner })
+    }
+
+    /// The cell file this was read from, as given.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+
+    /// The robot driver: `"kukavarproxy"` or `"sim"`.
+    #[getter]
+    fn driver(&self) -> String {
+        self.inner.robot.driver.clone()
+    }
+
+    /// The controller address (`host:port`), empty if the file gives none.
+    #[getter]
+    fn address(&self) -> String {
+        self.inner.robot.address.clone()
+    }
+
+    /// The robot model file (`[robot] model`), resolved against the cell file's folder.
+    #[getter]
+    fn robot_model_path(&self) -> PathBuf {
+        self.inner.robot.model.clone()
+    }
+
+    /// `driver = "sim"` only: the true robot model file the simulated cell moves
+    /// (`[robot] truth`, resolved against the cell file's folder), or None: the model.
+    #[getter]
+    fn truth_model_path(&self) -> Option<PathBuf> {
+        self.inner.robot.truth.clone()
+    }
+
+    /// The artifact file (`[artifact] file`), resolved against the cell file's folder.
+    #[getter]
+    fn artifact_path(&self) -> PathBuf {
+        self.inner.artifact.file.clone()
+    }
+
+    /// Height of the table top in the world frame, mm: robot parts must stay above it.
+    #[getter]
+    fn table_z_mm(&self) -> f64 {
+        self.inner.collision.table_z_mm
+    }
+
+    /// The distance every collision check keeps in addition to the shapes, mm.
+    #[getter]
+    fn clearance_mm(&self) -> f64 {
+        self.inner.collision.clearance_mm
+    }
+
+    /// The collision boxes (axis-aligned, world frame): dicts `{"name": str,
+    /// "min_mm": [x, y, z], "max_mm": [x, y, z]}`, mm.
+    #[getter]
+    fn boxes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for b in &self.inner.collision.boxes {
+            let d = PyDict::new(py);
+            d.set_item("name", &b.name)?;
+            d.set_item("min_mm", b.min_mm.to_vec())?;
+            d.set_item("max_mm", b.max_mm.to_vec())?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The collision capsules: dicts `{"name": str, "frame": int, "from_mm": [x, y, z],
+    /// "to_mm": [x, y, z], "radius_mm": float}`, mm, in frame -1 (world: cell parts),
+    /// 0 (robot base), 1..6 (link frames) or 7 (the probe, in F6).
+    #[getter]
+    fn capsules<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for c in &self.inner.collision.capsules {
+            let d = PyDict::new(py);
+            d.set_item("name", &c.name)?;
+            d.set_item("frame", c.frame)?;
+            d.set_item("from_mm", c.from_mm.to_vec())?;
+            d.set_item("to_mm", c.to_mm.to_vec())?;
+            d.set_item("radius_mm", c.radius_mm)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// Read the cell's robot model (`robot_model_path`). Raises TricalIOError or
+    /// ModelError as `Robot.from_toml`.
+    fn load_robot(&self) -> PyResult<Robot> {
+        trical_io::read_robot(&self.inner.robot.model)
+            .map(Robot::from_model)
+            .map_err(io_err)
+    }
+
+    /// Read the cell's artifact (`artifact_path`). Raises TricalIOError or ModelError as
+    /// `Artifact.from_toml`.
+    fn load_artifact(&self) -> PyResult<Artifact> {
+        trical_io::read_artifact(&self.inner.artifact.file)
+            .map(Artifact::new)
+            .map_err(io_err)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Cell(path={:?}, driver={:?}, boxes={}, capsules={})",
+            self.path.display().to_string(),
+            self.inner.robot.driver,
+            self.inner.collision.boxes.len(),
+            self.inner.collision.capsules.len()
+        )
+    }
+}
+
+/// A probe-pose plan (the content of `plan.json`, docs/formats.md): the poses
+/// `trical measure` runs, in execution order, with how the pool was filtered and the
+/// observability of the chosen set. Joint values in degrees. Immutable.
+#[pyclass(module = "trical", name = "Plan", frozen, eq)]
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    file: PlanFile,
+}
+
+impl Plan {
+    fn joints<'py>(
+        &self,
+        py: Python<'py>,
+        f: impl Fn(&trical_io::plan_file::PlannedPose) -> [f64; 6],
+    ) -> Bound<'py, PyArray2<f64>> {
+        let rows: Vec<[f64; 6]> = self.file.poses.iter().map(f).collect();
+        Array2::from(rows).into_pyarray(py)
+    }
+}
+
+#[pymethods]
+impl Plan {
+    /// Read a plan file (`plan.json`).
+    ///
+    /// Raises TricalIOError if the file cannot be read and MeasurementError, naming the
+    /// file (and the line), if it is not a plan file or holds a non-finite joint value.
+    #[staticmethod]
+    fn from_json(path: PathBuf) -> PyResult<Plan> {
+        PlanFile::read(&path)
+            .map(|file| Plan { file })
+            .map_err(io_err)
+    }
+
+    /// The plan as JSON text (the `plan.json` format).
+    fn to_json(&self) -> String {
+        self.file.to_json()
+    }
+
+    /// Write the plan as `plan.json`, whole or not at all (temporary file, then rename).
+    /// Raises TricalIOError, naming the path, if the file cannot be written.
+    fn write(&self, path: PathBuf) -> PyResult<()> {
+        self.file.write(&path).map_err(io_err)
+    }
+
+    /// The name of the robot model the plan was made for.
+    #[getter]
+    fn robot(&self) -> String {
+        self.file.robot.clone()
+    }
+
+    /// The ball id of each pose, shape (N,), int64.
+    #[getter]
+    fn ball<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        self.file
+            .poses
+            .iter()
+            .map(|p| i64::from(p.ball))
+            .collect::<Array1<i64>>()
+            .into_pyarray(py)
+    }
+
+    /// The probe poses: joints putting the nominal TCP on the ball centre, degrees,
+    /// shape (N, 6).
+    #[getter]
+    fn probe_deg<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.joints(py, |p| p.probe_deg)
+    }
+
+    /// The approach poses: the probe orientation backed off along the approach axis,
+    /// degrees, shape (N, 6).
+    #[getter]
+    fn approach_deg<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.joints(py, |p| p.approach_deg)
+    }
+
+    /// The number of candidate poses that passed every check.
+    #[getter]
+    fn pool_size(&self) -> usize {
+        self.file.pool_size
+    }
+
+    /// The candidates dropped, by reason: `{"joint_limits", "collision", "singular",
+    /// "contact", "unreachable"}` → count.
+    #[getter]
+    fn rejected<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.file.rejected;
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("joint_limits", r.joint_limits),
+            ("collision", r.collision),
+            ("singular", r.singular),
+            ("contact", r.contact),
+            ("unreachable", r.unreachable),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// O1…O5 of the chosen set, `{"O1": …, …, "O5": …}`, the Jacobian's columns scaled by
+    /// their RMS over the whole pool (the scaling DETMAX compared subsets with).
+    #[getter]
+    fn observability<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        observability_dict(py, &self.file.observability)
+    }
+
+    /// Estimated travel time through the probe poses in order at full axis speed, s.
+    #[getter]
+    fn travel_s(&self) -> f64 {
+        self.file.travel_s
+    }
+
+    fn __len__(&self) -> usize {
+        self.file.poses.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Plan(robot={:?}, poses={}, pool_size={}, O1={:.4e}, travel_s={:.1})",
+            self.file.robot,
+            self.file.poses.len(),
+            self.file.pool_size,
+            self.file.observability.O1,
+            self.file.travel_s
+        )
+    }
+}
+
+/// Plan `per_ball` probe poses at every ball of `artifact` for the nominal `robot` in
+/// `cell` (a Cell or the path of a cell file; its collision model is used): a pool of
+/// `pool` probe orientations over all balls (each up to 8 IK branches), the candidates
+/// that are inside the joint limits, away from singularities, collision-free (probe and
+/// approach pose) and clear of the ball's stem; DETMAX on O1 over the model's
+/// `[identify]` parameters (`starts` starts, `seed`); an execution order with short travel.
+/// Approach poses are backed off `clearance_mm` along the approach axis. Runs without
+/// the GIL.
+#[pyfunction(name = "plan")]
+#[pyo3(signature = (robot, artifact, cell, *, per_ball=20, pool=4000, seed=0, starts=4,
+    clearance_mm=30.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn plan_py(
+    py: Python<'_>,
+    robot: &Bound<'_, Robot>,
+    artifact: &Bound<'_, Artifact>,
+    cell: &Bound<'_, PyAny>,
+    per_ball: usize,
+    pool: usize,
+    seed: u64,
+    starts: usize,
+    clearance_mm: f64,
+) -> PyResult<Plan> {
+    let collision = if let Ok(c) = cell.cast::<Cell>() {
+        c.get().inner.collision.clone()
+    } else if let Ok(path) = cell.extract::<PathBuf>() {
+        trical_io::cell::Cell::read(&path)
+            .map_err(io_err)?
+            .collision
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "cell: expected a trical.Cell or the path of a cell file, got {}",
+            cell.get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        )));
+    };
+    for (what, v) in [("per_ball", per_ball), ("pool", pool), ("starts", starts)] {
+        if v == 0 {
+            return Err(PyValueError::new_err(format!("{what}: must be at least 1")));
+        }
+    }
+    if !(clearance_mm.is_finite() && clearance_mm >= 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "clearance_mm: {clearance_mm} is not a finite distance ≥ 0 in mm"
+        )));
+    }
+    let mut opts = PlanOptions {
+        pool_orientations: pool,
+        per_ball,
+        approach_clearance_mm: clearance_mm,
+        ..PlanOptions::default()
+    };
+    opts.detmax.seed = seed;
+    opts.detmax.starts = starts;
+    let model = robot.get().model().clone();
+    let art = artifact.get().inner().clone();
+    let file = py
+        .detach(move || {
+            plan(&model, &art, &collision, &opts, &mut |_, _, _| {})
+                .map(|p| PlanFile::new(&model.name, &p))
+        })
+        .map_err(core_err)?;
+    Ok(Plan { file })
+}
