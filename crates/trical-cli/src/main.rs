@@ -7,9 +7,11 @@ mod fk;
 mod identify;
 mod ik;
 mod joints_csv;
+mod master;
 mod measure;
 mod plan;
 mod progress;
+mod sim_serve;
 mod simulate;
 
 use std::path::PathBuf;
@@ -33,6 +35,8 @@ enum Command {
     Ik(ik::IkArgs),
     /// Identify the model's parameters from ball and/or point measurements.
     Identify(Box<identify::IdentifyArgs>),
+    /// Master the indicators: preset all three with the master ball seated, read back.
+    Master(master::MasterArgs),
     /// Run a plan against the cell (approach, probe, centre, record, retract).
     Measure(Box<measure::MeasureArgs>),
     /// Plan the probe poses: pool, collision checks, DETMAX on O1, travel order.
@@ -40,6 +44,9 @@ enum Command {
     /// Simulate a true robot and measurements on it.
     #[command(subcommand)]
     Simulate(simulate::SimulateCmd),
+    /// Simulated cell on real protocols (virtual controller and indicators).
+    #[command(subcommand)]
+    Sim(sim_serve::SimCmd),
 }
 
 /// A device could not be reached or set up (exit status 3).
@@ -75,9 +82,11 @@ fn main() -> ExitCode {
         Command::Fk(a) => fk::run(&a),
         Command::Ik(a) => ik::run(&a),
         Command::Identify(a) => identify::run(&a),
+        Command::Master(a) => master::run(&a),
         Command::Measure(a) => measure::run(&a),
         Command::Plan(a) => plan::run(&a),
         Command::Simulate(c) => simulate::run(&c),
+        Command::Sim(c) => sim_serve::run(&c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,6 +15,7 @@ pub mod plan_file;
 pub mod recorder;
 pub mod report;
 pub mod simcell;
+pub mod simulated_cell;
 pub mod sylvac;
 
 pub use files::{IoError, read_artifact, read_robot, write_atomic};

@@ -1,0 +1,49 @@
+//! `trical master`: the mastering step (thesis §2.5). With the 1.5-in master ball seated in
+//! the probe, preset all three indicators to +6.350 mm (= (38.1 − 25.4)/2) so that each
+//! reading becomes one coordinate of a 1-in ball's centre in the TCP frame, read back, and
+//! refuse to continue if a read-back disagrees.
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use trical_io::cell::Cell;
+use trical_io::sylvac::probe::{SylvacProbe, TRICAL_PRESET_MM};
+
+/// Arguments of `trical master`.
+#[derive(Debug, clap::Args)]
+pub struct MasterArgs {
+    /// Cell TOML (its `[probe]` ports).
+    #[arg(long, value_name = "FILE")]
+    cell: PathBuf,
+    /// Preset, mm (TriCal with a 1.5-in master ball and 1-in datum balls: 6.350).
+    #[arg(long, default_value_t = TRICAL_PRESET_MM)]
+    preset_mm: f64,
+}
+
+/// Run `trical master`.
+pub fn run(a: &MasterArgs) -> anyhow::Result<()> {
+    let cell = Cell::read(&a.cell)?;
+    if cell.robot.driver == "sim" {
+        bail!(
+            "{}: driver = \"sim\": the simulated probe is mastered by construction; mastering talks to real indicators",
+            a.cell.display()
+        );
+    }
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    let back = rt.block_on(async {
+        let mut probe = SylvacProbe::open(&cell.probe).map_err(|e| {
+            crate::DeviceFailure(format!("indicators of {}: {e}", a.cell.display()))
+        })?;
+        probe
+            .master(a.preset_mm)
+            .await
+            .map_err(|e| crate::DeviceFailure(format!("mastering refused: {e}")))
+    })?;
+    println!(
+        "mastered: indicators read back {:+.4} {:+.4} {:+.4} mm (preset {:+.3} mm); readings are now the ball centre in the TCP frame",
+        back[0], back[1], back[2], a.preset_mm
+    );
+    Ok(())
+}

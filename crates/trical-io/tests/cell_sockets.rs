@@ -1,0 +1,200 @@
+//! A whole campaign through the real protocols: `KrlRobot` over KUKAVARPROXY to the
+//! virtual controller and a `SylvacProbe` of three `SylvacClient`s on the virtual
+//! indicators (pseudo-terminals on unix, duplex streams otherwise), with the controller
+//! dropping every connection mid-plan and a flaky indicator.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use tokio::io::{AsyncRead, AsyncWrite};
+use trical_core::plan::{PlanOptions, plan};
+use trical_core::{Artifact, Chain, RobotModel};
+use trical_io::campaign::{self, CampaignError, CampaignSettings};
+use trical_io::cell::Cell;
+use trical_io::kvp::client::{KvpClient, KvpOptions};
+use trical_io::kvp::link::{KrlOptions, KrlRobot};
+use trical_io::measurements::read_ball_csv;
+use trical_io::plan_file::PlanFile;
+use trical_io::simulated_cell::{CellFaults, CellOptions, SimulatedCell};
+use trical_io::sylvac::client::SylvacClient;
+use trical_io::sylvac::probe::SylvacProbe;
+use trical_io::sylvac::protocol::Axis;
+
+fn data(rel: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data")
+        .join(rel)
+}
+
+fn setup() -> (RobotModel, Artifact, PlanFile) {
+    let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
+    let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
+    let art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap();
+    let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
+    let o = PlanOptions {
+        pool_orientations: 1500,
+        per_ball: 3, // 4 balls × 3 = 12 poses
+        ..PlanOptions::default()
+    };
+    let p = plan(&nominal, &art, &cell.collision, &o, &mut |_, _, _| {}).unwrap();
+    (truth, art, PlanFile::new(&nominal.name, &p))
+}
+
+fn check_rows(dir: &Path, plan: &PlanFile, truth: &RobotModel, art: &Artifact) {
+    let text = std::fs::read_to_string(dir.join("measurements.csv")).unwrap();
+    let idx: Vec<usize> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let mut sorted = idx.clone();
+    sorted.sort();
+    assert_eq!(
+        sorted,
+        (1..=plan.poses.len()).collect::<Vec<_>>(),
+        "each pose exactly once"
+    );
+    let rows = read_ball_csv(&dir.join("measurements.csv")).unwrap();
+    let chain = Chain::new(truth);
+    for (m, i) in rows.iter().zip(&idx) {
+        assert_eq!(m.ball, plan.poses[i - 1].ball);
+        let p = chain
+            .tcp(&m.q)
+            .transform_point(&nalgebra::Vector3::from(m.r));
+        let err = (p - art.centre(m.ball).unwrap()).norm();
+        assert!(err < 0.01, "pose {i}: {err} mm");
+    }
+}
+
+fn opts() -> CellOptions {
+    CellOptions {
+        time_scale: 100.0,
+        // Small enough that FK(reported q)·r stays within 0.01 mm of the ball.
+        repeatability_deg: 1e-4,
+        faults: CellFaults {
+            controller_drop_after: Some(150),
+            flaky_indicator_every: Some(5),
+        },
+        seed: 1,
+        ..CellOptions::default()
+    }
+}
+
+async fn campaign_against<S>(cell: &SimulatedCell, streams: [S; 3], plan: &PlanFile) -> usize
+where
+    S: AsyncRead + AsyncWrite + Unpin,
+{
+    let client = KvpClient::connect_str(
+        &cell.addr().to_string(),
+        KvpOptions {
+            timeout: Duration::from_secs(1),
+            keepalive: None,
+            first_id: 1,
+        },
+    )
+    .await
+    .unwrap();
+    let mut robot = KrlRobot::new(
+        client,
+        KrlOptions {
+            poll: Duration::from_millis(2),
+            motion_timeout: Duration::from_secs(5),
+        },
+    )
+    .await
+    .unwrap();
+    let [a, b, c] = streams;
+    let cfg = |k: usize| {
+        trical_io::sylvac::client::ClientConfig::new(format!("ind{k}"), Duration::from_millis(300))
+    };
+    let axes = ["+x", "+y", "+z"].map(|s| Axis::parse(s).unwrap());
+    let mut probe = SylvacProbe::new(
+        [
+            SylvacClient::new(a, cfg(1)),
+            SylvacClient::new(b, cfg(2)),
+            SylvacClient::new(c, cfg(3)),
+        ],
+        axes,
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    // Accept-residual centring: the 0.001-mm display and the reading noise make the
+    // full 0.003-mm centring a matter of luck; the measurement uses the residual anyway.
+    let mut settings = CampaignSettings::default();
+    settings.centering.accept_below_mm = Some(0.05);
+    let mut sessions = 0;
+    // Bounded: the client normally rides over the drop; otherwise resume once or twice.
+    for attempt in 0..3 {
+        sessions += 1;
+        let r = campaign::run(
+            &mut robot,
+            &mut probe,
+            plan,
+            dir.path(),
+            &settings,
+            attempt > 0,
+            stop.clone(),
+            &mut |_| {},
+        )
+        .await;
+        match r {
+            Ok(_) => break,
+            Err(CampaignError::Device { .. }) if attempt < 2 => continue,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    let (truth, art) = (cell.controller().truth().clone(), art());
+    check_rows(dir.path(), plan, &truth, &art);
+    assert!(
+        cell.controller().stats().connections >= 2,
+        "the drop happened"
+    );
+    assert!(cell.flaky_injections() > 0, "the flaky indicator was hit");
+    sessions
+}
+
+fn art() -> Artifact {
+    trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap()
+}
+
+#[cfg(unix)]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_campaign_over_sockets_and_ptys_survives_drops_and_garbage() {
+    let (truth, art, plan) = setup();
+    let cell = SimulatedCell::start(truth, &art, opts()).await.unwrap();
+    assert_eq!(cell.pty_paths().len(), 3);
+    let streams = cell.pty_paths().iter().map(|p| {
+        let s = trical_io::sylvac::client::SerialSettings {
+            port: p.clone(),
+            baud: 4800,
+            timeout: Duration::from_millis(300),
+        };
+        trical_io::sylvac::client::open_port(&s).unwrap()
+    });
+    let streams: [_; 3] = streams.collect::<Vec<_>>().try_into().unwrap();
+    let sessions = tokio::time::timeout(
+        Duration::from_secs(30),
+        campaign_against(&cell, streams, &plan),
+    )
+    .await
+    .unwrap();
+    assert!(sessions <= 3);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_campaign_over_sockets_and_duplex_survives_drops_and_garbage() {
+    let (truth, art, plan) = setup();
+    let (cell, streams) = SimulatedCell::start_in_process(truth, &art, opts())
+        .await
+        .unwrap();
+    let sessions = tokio::time::timeout(
+        Duration::from_secs(30),
+        campaign_against(&cell, streams, &plan),
+    )
+    .await
+    .unwrap();
+    assert!(sessions <= 3);
+}
