@@ -1,70 +1,19 @@
 //! A whole campaign against the in-process simulated cell, with injected faults and
 //! `--resume`: every planned point exactly once, each within tolerance of its true ball.
 
-use std::path::Path;
+mod common;
+
+use common::{check_rows, small_plan};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use trical_core::plan::{PlanOptions, plan};
-use trical_core::{Artifact, Chain, RobotModel};
 use trical_io::campaign::{self, CampaignError, CampaignSettings};
-use trical_io::cell::Cell;
 use trical_io::measurements::read_ball_csv;
-use trical_io::plan_file::PlanFile;
 use trical_io::simcell::{Faults, SimCell};
-
-fn data(rel: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data")
-        .join(rel)
-}
-
-fn setup() -> (RobotModel, RobotModel, Artifact, PlanFile) {
-    let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
-    let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
-    let art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap();
-    let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
-    let o = PlanOptions {
-        pool_orientations: 1500,
-        per_ball: 3,
-        ..PlanOptions::default()
-    };
-    let p = plan(&nominal, &art, &cell.collision, &o, &mut |_, _, _| {}).unwrap();
-    let file = PlanFile::new(&nominal.name, &p);
-    (nominal, truth, art, file)
-}
-
-fn check_rows(dir: &Path, plan: &PlanFile, truth: &RobotModel, art: &Artifact) {
-    let text = std::fs::read_to_string(dir.join("measurements.csv")).unwrap();
-    let idx: Vec<usize> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
-    let mut sorted = idx.clone();
-    sorted.sort();
-    assert_eq!(
-        sorted,
-        (1..=plan.poses.len()).collect::<Vec<_>>(),
-        "each pose exactly once"
-    );
-    let rows = read_ball_csv(&dir.join("measurements.csv")).unwrap();
-    let chain = Chain::new(truth);
-    for (m, i) in rows.iter().zip(&idx) {
-        assert_eq!(m.ball, plan.poses[i - 1].ball);
-        assert!(m.r.iter().all(|v| v.abs() < 0.003), "{:?}", m.r);
-        // The measurement equation on the true robot lands on the true ball.
-        let p = chain
-            .tcp(&m.q)
-            .transform_point(&nalgebra::Vector3::from(m.r));
-        let err = (p - art.centre(m.ball).unwrap()).norm();
-        assert!(err < 0.01, "pose {i}: {err} mm");
-    }
-}
 
 #[tokio::test]
 async fn a_campaign_with_a_dropped_link_completes_with_resume() {
-    let (_, truth, art, plan) = setup();
+    let (_, truth, art, plan) = small_plan(3);
     let dir = tempfile::tempdir().unwrap();
     let home = plan.poses[0].approach_deg.map(f64::to_radians);
     let settings = CampaignSettings::default();
@@ -134,12 +83,12 @@ async fn a_campaign_with_a_dropped_link_completes_with_resume() {
     assert_eq!(s.skipped, done);
     assert_eq!(s.measured, total - done);
     assert!(dir.path().join("session.mcap").exists() && dir.path().join("session-1.mcap").exists());
-    check_rows(dir.path(), &plan, &truth, &art);
+    check_rows(dir.path(), &plan, &truth, &art, 0.003);
 }
 
 #[tokio::test]
 async fn ctrl_c_stops_between_motions_and_keeps_what_was_measured() {
-    let (_, truth, art, plan) = setup();
+    let (_, truth, art, plan) = small_plan(3);
     let dir = tempfile::tempdir().unwrap();
     let cell = SimCell::new(
         &truth,

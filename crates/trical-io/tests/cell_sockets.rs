@@ -3,70 +3,23 @@
 //! indicators (pseudo-terminals on unix, duplex streams otherwise), with the controller
 //! dropping every connection mid-plan and a flaky indicator.
 
-use std::path::Path;
+mod common;
+
+use common::{check_rows, data, small_plan};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use tokio::io::{AsyncRead, AsyncWrite};
-use trical_core::plan::{PlanOptions, plan};
-use trical_core::{Artifact, Chain, RobotModel};
+use trical_core::Artifact;
 use trical_io::campaign::{self, CampaignError, CampaignSettings};
-use trical_io::cell::Cell;
 use trical_io::kvp::client::{KvpClient, KvpOptions};
 use trical_io::kvp::link::{KrlOptions, KrlRobot};
-use trical_io::measurements::read_ball_csv;
 use trical_io::plan_file::PlanFile;
 use trical_io::simulated_cell::{CellFaults, CellOptions, SimulatedCell};
 use trical_io::sylvac::client::SylvacClient;
 use trical_io::sylvac::probe::SylvacProbe;
 use trical_io::sylvac::protocol::Axis;
-
-fn data(rel: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data")
-        .join(rel)
-}
-
-fn setup() -> (RobotModel, Artifact, PlanFile) {
-    let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
-    let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
-    let art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap();
-    let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
-    let o = PlanOptions {
-        pool_orientations: 1500,
-        per_ball: 3, // 4 balls × 3 = 12 poses
-        ..PlanOptions::default()
-    };
-    let p = plan(&nominal, &art, &cell.collision, &o, &mut |_, _, _| {}).unwrap();
-    (truth, art, PlanFile::new(&nominal.name, &p))
-}
-
-fn check_rows(dir: &Path, plan: &PlanFile, truth: &RobotModel, art: &Artifact) {
-    let text = std::fs::read_to_string(dir.join("measurements.csv")).unwrap();
-    let idx: Vec<usize> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
-    let mut sorted = idx.clone();
-    sorted.sort();
-    assert_eq!(
-        sorted,
-        (1..=plan.poses.len()).collect::<Vec<_>>(),
-        "each pose exactly once"
-    );
-    let rows = read_ball_csv(&dir.join("measurements.csv")).unwrap();
-    let chain = Chain::new(truth);
-    for (m, i) in rows.iter().zip(&idx) {
-        assert_eq!(m.ball, plan.poses[i - 1].ball);
-        let p = chain
-            .tcp(&m.q)
-            .transform_point(&nalgebra::Vector3::from(m.r));
-        let err = (p - art.centre(m.ball).unwrap()).norm();
-        assert!(err < 0.01, "pose {i}: {err} mm");
-    }
-}
 
 fn opts() -> CellOptions {
     CellOptions {
@@ -147,7 +100,7 @@ where
         }
     }
     let (truth, art) = (cell.controller().truth().clone(), art());
-    check_rows(dir.path(), plan, &truth, &art);
+    check_rows(dir.path(), plan, &truth, &art, 0.05);
     assert!(
         cell.controller().stats().connections >= 2,
         "the drop happened"
@@ -163,7 +116,7 @@ fn art() -> Artifact {
 #[cfg(unix)]
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_campaign_over_sockets_and_ptys_survives_drops_and_garbage() {
-    let (truth, art, plan) = setup();
+    let (_, truth, art, plan) = small_plan(3);
     let cell = SimulatedCell::start(truth, &art, opts()).await.unwrap();
     assert_eq!(cell.pty_paths().len(), 3);
     let streams = cell.pty_paths().iter().map(|p| {
@@ -186,7 +139,7 @@ async fn a_campaign_over_sockets_and_ptys_survives_drops_and_garbage() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_campaign_over_sockets_and_duplex_survives_drops_and_garbage() {
-    let (truth, art, plan) = setup();
+    let (_, truth, art, plan) = small_plan(3);
     let (cell, streams) = SimulatedCell::start_in_process(truth, &art, opts())
         .await
         .unwrap();
