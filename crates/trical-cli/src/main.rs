@@ -3,6 +3,8 @@
 //! Exit codes: 0 ok, 1 usage or input error, 3 a device or I/O failure during a campaign
 //! (a clear message on stderr in every case).
 
+mod compensate;
+mod demo;
 mod fk;
 mod identify;
 mod ik;
@@ -11,8 +13,10 @@ mod master;
 mod measure;
 mod plan;
 mod progress;
+mod report_html;
 mod sim_serve;
 mod simulate;
+mod validate;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,10 +33,14 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole calibration on the simulated cell: plan, measure, identify, validate.
+    Demo(Box<demo::DemoArgs>),
     /// Forward kinematics: world → TCP pose (mm) with compliance, and holding torques (N·m).
     Fk(fk::FkArgs),
     /// Inverse kinematics: every joint solution (degrees) of a TCP pose inside the limits.
     Ik(ik::IkArgs),
+    /// Compensation: desired targets (CSV or KRL) → fake targets for the nominal controller.
+    Compensate(Box<compensate::CompensateArgs>),
     /// Identify the model's parameters from ball and/or point measurements.
     Identify(Box<identify::IdentifyArgs>),
     /// Master the indicators: preset all three with the master ball seated, read back.
@@ -47,6 +55,8 @@ enum Command {
     /// Simulated cell on real protocols (virtual controller and indicators).
     #[command(subcommand)]
     Sim(sim_serve::SimCmd),
+    /// Validate models on independent point measurements: position errors, ISO 9283.
+    Validate(Box<validate::ValidateArgs>),
 }
 
 /// A device could not be reached or set up (exit status 3).
@@ -79,14 +89,17 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
+        Command::Demo(a) => demo::run(&a),
         Command::Fk(a) => fk::run(&a),
         Command::Ik(a) => ik::run(&a),
+        Command::Compensate(a) => compensate::run(&a),
         Command::Identify(a) => identify::run(&a),
         Command::Master(a) => master::run(&a),
         Command::Measure(a) => measure::run(&a),
         Command::Plan(a) => plan::run(&a),
         Command::Simulate(c) => simulate::run(&c),
         Command::Sim(c) => sim_serve::run(&c),
+        Command::Validate(a) => validate::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

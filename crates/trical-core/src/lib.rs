@@ -3,6 +3,7 @@
 pub mod artifact;
 pub mod chain;
 pub mod collision;
+pub mod compensate;
 pub mod detmax;
 pub mod error;
 pub mod frame;
@@ -15,6 +16,7 @@ pub mod observation;
 pub mod params;
 pub mod plan;
 pub mod sim;
+pub mod validate;
 
 pub use artifact::{Artifact, Ball};
 pub use chain::{Chain, Joints, Link, Workspace};

@@ -383,3 +383,71 @@ impl ProbeModel {
         })
     }
 }
+
+/// Errors the calibration model cannot represent, for an honest simulation: a cyclic
+/// transmission error per joint, `δ_i(q) = amplitude_i · sin(cycles_i · q_i + phase_i)`.
+/// The arm stands at `q + δ(q)` when its encoders read `q`; no MDH parameter can absorb
+/// that, so it sets a floor under any calibration's accuracy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unmodelled {
+    /// Amplitude per joint, rad.
+    pub amplitude: [f64; 6],
+    /// Cycles per revolution of the joint.
+    pub cycles: [f64; 6],
+    /// Phase per joint, rad.
+    pub phase: [f64; 6],
+}
+
+impl Unmodelled {
+    /// None at all.
+    pub const NONE: Unmodelled = Unmodelled {
+        amplitude: [0.0; 6],
+        cycles: [1.0; 6],
+        phase: [0.0; 6],
+    };
+
+    /// A seeded draw: amplitudes of `max_deg` × U(0.5, 1), 1–4 cycles per revolution,
+    /// random phases ("a few thousandths of a degree": `max_deg` = 0.004 by default).
+    pub fn draw(max_deg: f64, seed: u64) -> Unmodelled {
+        let mut rng = StdRng::seed_from_u64(seed);
+        Unmodelled {
+            amplitude: std::array::from_fn(|_| {
+                max_deg.abs().to_radians() * rng.random_range(0.5..=1.0)
+            }),
+            cycles: std::array::from_fn(|_| f64::from(rng.random_range(1..=4u8))),
+            phase: std::array::from_fn(|_| {
+                rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
+            }),
+        }
+    }
+
+    /// Where the joints really are when the encoders read `q`.
+    pub fn actual(&self, q: &Joints) -> Joints {
+        std::array::from_fn(|i| {
+            q[i] + self.amplitude[i] * (self.cycles[i] * q[i] + self.phase[i]).sin()
+        })
+    }
+}
+
+/// A laser tracker measuring the true TCP at the given encoder readings `qs` (rad): the
+/// arm stands at `unmodelled.actual(q)`, the tracker adds its noise.
+pub fn tracker_points_at(
+    truth: &RobotModel,
+    qs: &[Joints],
+    unmodelled: &Unmodelled,
+    tracker_mm: f64,
+    seed: u64,
+) -> Vec<PointMeasurement> {
+    let chain = Chain::new(truth);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut ws = Workspace::new();
+    qs.iter()
+        .map(|q| {
+            let p = chain.fk(&unmodelled.actual(q), &mut ws).p;
+            PointMeasurement {
+                q: *q,
+                xyz: std::array::from_fn(|a| p[a] + gauss(&mut rng, tracker_mm)),
+            }
+        })
+        .collect()
+}

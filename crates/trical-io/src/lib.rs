@@ -9,6 +9,7 @@ pub mod cell;
 pub mod centering;
 pub mod devices;
 pub mod files;
+pub mod krl_file;
 pub mod kvp;
 pub mod measurements;
 pub mod plan_file;

@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use trical_core::jacobian::JacobianWorkspace;
-use trical_core::sim::ProbeModel;
+use trical_core::sim::{ProbeModel, Unmodelled};
 use trical_core::{Artifact, Chain, Frame, Joints, RobotModel};
 
 use crate::devices::{DeviceError, Probe, RobotLink};
@@ -37,6 +37,7 @@ struct State {
     reads: usize,
     motion_s: f64,
     speeds: [f64; 6],
+    unmodelled: Unmodelled,
 }
 
 impl State {
@@ -99,6 +100,7 @@ impl SimCell {
                 reads: 0,
                 motion_s: 0.0,
                 speeds,
+                unmodelled: Unmodelled::NONE,
             })),
         }
     }
@@ -119,9 +121,15 @@ impl SimCell {
         });
     }
 
+    /// Give the true robot errors no calibration model can represent (the arm stands at
+    /// `unmodelled.actual(q)` when its encoders read q).
+    pub fn set_unmodelled(&self, unmodelled: Unmodelled) {
+        let _ = self.with(|s| s.unmodelled = unmodelled);
+    }
+
     /// The actual TCP of the true robot.
     pub fn actual_tcp(&self) -> Option<Frame> {
-        self.with(|s| s.chain.tcp(&s.q)).ok()
+        self.with(|s| s.chain.tcp(&s.unmodelled.actual(&s.q))).ok()
     }
 
     /// Simulated motion time so far, s.
@@ -196,7 +204,7 @@ impl Probe for SimCell {
                     reason: "garbage from the indicator (injected)".into(),
                 });
             }
-            let tcp = s.chain.tcp(&s.q);
+            let tcp = s.chain.tcp(&s.unmodelled.actual(&s.q));
             let inv = tcp.inverse();
             // The probe touches whichever ball is nearest its TCP.
             let r = s

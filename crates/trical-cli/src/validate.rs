@@ -1,0 +1,234 @@
+//! `trical validate`: position errors of a nominal and a calibrated model on independent
+//! point measurements, optionally registered from the tracker's frame via nests, and the
+//! ISO 9283 AP/RP of repeated poses.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use serde_json::{Value, json};
+use trical_core::PointMeasurement;
+use trical_core::validate::{ErrorStats, best_fit_rigid, iso9283, position_errors, stats};
+
+/// Arguments of `trical validate`.
+#[derive(Debug, clap::Args)]
+pub struct ValidateArgs {
+    /// Nominal robot model TOML.
+    #[arg(long, value_name = "FILE")]
+    nominal: PathBuf,
+    /// Calibrated robot model TOML.
+    #[arg(long, value_name = "FILE")]
+    calibrated: PathBuf,
+    /// Point measurements CSV (`q1..q6,x,y,z`): world frame, or the tracker's frame with
+    /// --nests.
+    #[arg(long, value_name = "FILE.csv")]
+    points: PathBuf,
+    /// Nests measured in both frames (`x_world,y_world,z_world,x_tracker,y_tracker,z_tracker`,
+    /// ≥ 3 non-collinear rows): the points are registered from the tracker's frame to the
+    /// world frame before comparing.
+    #[arg(long, value_name = "FILE.csv")]
+    nests: Option<PathBuf>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A nest measured in the world frame and in the tracker's frame, mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Nest {
+    world: [f64; 3],
+    tracker: [f64; 3],
+}
+
+const NEST_COLUMNS: [&str; 6] = [
+    "x_world",
+    "y_world",
+    "z_world",
+    "x_tracker",
+    "y_tracker",
+    "z_tracker",
+];
+
+/// Parse a nests CSV (header line, `#` comments and blank lines allowed); errors name the
+/// line.
+fn parse_nests(text: &str) -> Result<Vec<Nest>, (usize, String)> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let Some((header_line, header)) = lines.next() else {
+        return Err((1, "empty file: a header line is required".into()));
+    };
+    let header: Vec<&str> = header.split(',').map(str::trim).collect();
+    let mut cols = [0usize; 6];
+    for (c, name) in cols.iter_mut().zip(NEST_COLUMNS) {
+        *c = header.iter().position(|h| *h == name).ok_or_else(|| {
+            (
+                header_line,
+                format!(
+                    "header has no column `{name}` (found: {})",
+                    header.join(",")
+                ),
+            )
+        })?;
+    }
+    lines
+        .map(|(line, l)| {
+            let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+            let mut v = [0.0; 6];
+            for ((x, &c), name) in v.iter_mut().zip(&cols).zip(NEST_COLUMNS) {
+                let f = fields
+                    .get(c)
+                    .ok_or_else(|| (line, format!("missing column `{name}`")))?;
+                let v: f64 = f
+                    .parse()
+                    .map_err(|_| (line, format!("`{name}` = `{f}` is not a number")))?;
+                if !v.is_finite() {
+                    return Err((line, format!("`{name}` = `{f}` is not finite")));
+                }
+                *x = v;
+            }
+            Ok(Nest {
+                world: [v[0], v[1], v[2]],
+                tracker: [v[3], v[4], v[5]],
+            })
+        })
+        .collect()
+}
+
+fn read_nests(path: &Path) -> anyhow::Result<Vec<Nest>> {
+    let text = trical_io::files::read_text(path)?;
+    parse_nests(&text)
+        .map_err(|(line, msg)| anyhow::anyhow!("{}: line {line}: {msg}", path.display()))
+}
+
+fn stats_json(s: &ErrorStats) -> Value {
+    json!({"mean": s.mean, "max": s.max, "std": s.std, "rms": s.rms})
+}
+
+/// Run `trical validate`.
+pub fn run(a: &ValidateArgs) -> anyhow::Result<()> {
+    let nominal = trical_io::read_robot(&a.nominal)?;
+    let calibrated = trical_io::read_robot(&a.calibrated)?;
+    let mut points: Vec<PointMeasurement> = trical_io::measurements::read_point_csv(&a.points)?;
+    if points.is_empty() {
+        bail!("{}: no point measurements", a.points.display());
+    }
+    let mut registration = None;
+    if let Some(path) = &a.nests {
+        let nests = read_nests(path)?;
+        let tracker: Vec<_> = nests.iter().map(|n| n.tracker.into()).collect();
+        let world: Vec<_> = nests.iter().map(|n| n.world.into()).collect();
+        let (t, residuals) = best_fit_rigid(&tracker, &world)
+            .with_context(|| format!("registering the nests of {}", path.display()))?;
+        for p in &mut points {
+            let x = t.transform_point(&p.xyz.into());
+            p.xyz = [x[0], x[1], x[2]];
+        }
+        registration = Some((t, residuals));
+    }
+    let e_nom = stats(&position_errors(&nominal, &points));
+    let e_cal = stats(&position_errors(&calibrated, &points));
+    let pairs: Vec<_> = points.iter().map(|p| (p.q, p.xyz.into())).collect();
+    let iso_nom = iso9283(&pairs, &nominal);
+    let iso_cal = iso9283(&pairs, &calibrated);
+
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if a.json {
+        let mut doc = json!({
+            "n": points.len(),
+            "nominal": stats_json(&e_nom),
+            "calibrated": stats_json(&e_cal),
+        });
+        if let Some((t, residuals)) = &registration {
+            let zyx = t.zyx();
+            doc["registration"] = json!({
+                "residuals_mm": residuals,
+                "residual": stats_json(&stats(residuals)),
+                "xyz_mm": [t.p[0], t.p[1], t.p[2]],
+                "zyx_deg": zyx.map(f64::to_degrees),
+            });
+        }
+        if !iso_nom.is_empty() {
+            doc["iso9283"] = iso_nom
+                .iter()
+                .zip(&iso_cal)
+                .map(|(n, c)| {
+                    json!({
+                        "q_deg": n.q.map(f64::to_degrees),
+                        "n": n.n,
+                        "mean_mm": [n.mean[0], n.mean[1], n.mean[2]],
+                        "ap_nominal": n.ap,
+                        "ap_calibrated": c.ap,
+                        "rp": n.rp,
+                    })
+                })
+                .collect();
+        }
+        writeln!(out, "{doc}")?;
+        return Ok(());
+    }
+    if let Some((t, residuals)) = &registration {
+        let r = stats(residuals);
+        let zyx = t.zyx().map(f64::to_degrees);
+        writeln!(
+            out,
+            "registration tracker → world on {} nests: residual max {:.4} mm, rms {:.4} mm \
+             (xyz {:.3} {:.3} {:.3} mm, zyx {:.4} {:.4} {:.4}°)",
+            r.n, r.max, r.rms, t.p[0], t.p[1], t.p[2], zyx[0], zyx[1], zyx[2]
+        )?;
+        for (k, e) in residuals.iter().enumerate() {
+            writeln!(out, "  nest {}: {e:.4} mm", k + 1)?;
+        }
+    }
+    writeln!(out, "position errors on {} points (mm):", points.len())?;
+    for (name, s) in [("nominal", &e_nom), ("calibrated", &e_cal)] {
+        writeln!(
+            out,
+            "  {name:<10}  mean {:.4}  max {:.4}  std {:.4}  rms {:.4}",
+            s.mean, s.max, s.std, s.rms
+        )?;
+    }
+    if !iso_nom.is_empty() {
+        writeln!(out, "ISO 9283, {} repeated poses (mm):", iso_nom.len())?;
+        for (k, (n, c)) in iso_nom.iter().zip(&iso_cal).enumerate() {
+            writeln!(
+                out,
+                "  pose {} (n = {}): AP nominal {:.4}, AP calibrated {:.4}, RP {:.4}",
+                k + 1,
+                n.n,
+                n.ap,
+                c.ap,
+                n.rp
+            )?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nests_csv_parses_and_refuses_bad_rows() {
+        let text = "# nests\nx_world,y_world,z_world,x_tracker,y_tracker,z_tracker\n\
+                    1,2,3,4,5,6\n\n7,8,9,10,11,12\n";
+        let n = parse_nests(text).unwrap();
+        assert_eq!(n.len(), 2);
+        assert_eq!(n[1].world, [7.0, 8.0, 9.0]);
+        assert_eq!(n[1].tracker, [10.0, 11.0, 12.0]);
+        let e = parse_nests("x_world,y_world\n").unwrap_err();
+        assert!(e.1.contains("z_world"), "{e:?}");
+        let head = "x_world,y_world,z_world,x_tracker,y_tracker,z_tracker\n";
+        let e = parse_nests(&format!("{head}1,2,3,4,5,x\n")).unwrap_err();
+        assert_eq!(e.0, 2);
+        let e = parse_nests(&format!("{head}1,2,3\n")).unwrap_err();
+        assert!(e.1.contains("x_tracker"), "{e:?}");
+        let e = parse_nests(&format!("{head}1,2,3,4,5,inf\n")).unwrap_err();
+        assert!(e.1.contains("not finite"), "{e:?}");
+        assert!(parse_nests("").is_err());
+    }
+}
