@@ -3,7 +3,7 @@
 //! ISO 9283 AP/RP of repeated poses.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use serde_json::{Value, json};
@@ -33,76 +33,6 @@ pub struct ValidateArgs {
     json: bool,
 }
 
-/// A nest measured in the world frame and in the tracker's frame, mm.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Nest {
-    world: [f64; 3],
-    tracker: [f64; 3],
-}
-
-const NEST_COLUMNS: [&str; 6] = [
-    "x_world",
-    "y_world",
-    "z_world",
-    "x_tracker",
-    "y_tracker",
-    "z_tracker",
-];
-
-/// Parse a nests CSV (header line, `#` comments and blank lines allowed); errors name the
-/// line.
-fn parse_nests(text: &str) -> Result<Vec<Nest>, (usize, String)> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((header_line, header)) = lines.next() else {
-        return Err((1, "empty file: a header line is required".into()));
-    };
-    let header: Vec<&str> = header.split(',').map(str::trim).collect();
-    let mut cols = [0usize; 6];
-    for (c, name) in cols.iter_mut().zip(NEST_COLUMNS) {
-        *c = header.iter().position(|h| *h == name).ok_or_else(|| {
-            (
-                header_line,
-                format!(
-                    "header has no column `{name}` (found: {})",
-                    header.join(",")
-                ),
-            )
-        })?;
-    }
-    lines
-        .map(|(line, l)| {
-            let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-            let mut v = [0.0; 6];
-            for ((x, &c), name) in v.iter_mut().zip(&cols).zip(NEST_COLUMNS) {
-                let f = fields
-                    .get(c)
-                    .ok_or_else(|| (line, format!("missing column `{name}`")))?;
-                let v: f64 = f
-                    .parse()
-                    .map_err(|_| (line, format!("`{name}` = `{f}` is not a number")))?;
-                if !v.is_finite() {
-                    return Err((line, format!("`{name}` = `{f}` is not finite")));
-                }
-                *x = v;
-            }
-            Ok(Nest {
-                world: [v[0], v[1], v[2]],
-                tracker: [v[3], v[4], v[5]],
-            })
-        })
-        .collect()
-}
-
-fn read_nests(path: &Path) -> anyhow::Result<Vec<Nest>> {
-    let text = trical_io::files::read_text(path)?;
-    parse_nests(&text)
-        .map_err(|(line, msg)| anyhow::anyhow!("{}: line {line}: {msg}", path.display()))
-}
-
 fn stats_json(s: &ErrorStats) -> Value {
     json!({"mean": s.mean, "max": s.max, "std": s.std, "rms": s.rms})
 }
@@ -117,7 +47,7 @@ pub fn run(a: &ValidateArgs) -> anyhow::Result<()> {
     }
     let mut registration = None;
     if let Some(path) = &a.nests {
-        let nests = read_nests(path)?;
+        let nests = trical_io::measurements::read_nest_csv(path)?;
         let tracker: Vec<_> = nests.iter().map(|n| n.tracker.into()).collect();
         let world: Vec<_> = nests.iter().map(|n| n.world.into()).collect();
         let (t, residuals) = best_fit_rigid(&tracker, &world)
@@ -206,29 +136,4 @@ pub fn run(a: &ValidateArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn nests_csv_parses_and_refuses_bad_rows() {
-        let text = "# nests\nx_world,y_world,z_world,x_tracker,y_tracker,z_tracker\n\
-                    1,2,3,4,5,6\n\n7,8,9,10,11,12\n";
-        let n = parse_nests(text).unwrap();
-        assert_eq!(n.len(), 2);
-        assert_eq!(n[1].world, [7.0, 8.0, 9.0]);
-        assert_eq!(n[1].tracker, [10.0, 11.0, 12.0]);
-        let e = parse_nests("x_world,y_world\n").unwrap_err();
-        assert!(e.1.contains("z_world"), "{e:?}");
-        let head = "x_world,y_world,z_world,x_tracker,y_tracker,z_tracker\n";
-        let e = parse_nests(&format!("{head}1,2,3,4,5,x\n")).unwrap_err();
-        assert_eq!(e.0, 2);
-        let e = parse_nests(&format!("{head}1,2,3\n")).unwrap_err();
-        assert!(e.1.contains("x_tracker"), "{e:?}");
-        let e = parse_nests(&format!("{head}1,2,3,4,5,inf\n")).unwrap_err();
-        assert!(e.1.contains("not finite"), "{e:?}");
-        assert!(parse_nests("").is_err());
-    }
 }

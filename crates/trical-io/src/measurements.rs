@@ -150,6 +150,54 @@ pub fn read_point_csv(path: &Path) -> Result<Vec<PointMeasurement>, IoError> {
     parse_point_csv(&read_text(path)?).map_err(csv_err(path))
 }
 
+/// A nest (a tracker target holder) measured in the world frame and in the tracker's
+/// frame, mm: three or more register tracker data onto the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nest {
+    /// Position in the world (artifact) frame.
+    pub world: [f64; 3],
+    /// Position in the tracker's frame.
+    pub tracker: [f64; 3],
+}
+
+/// The columns of a nests CSV.
+pub const NEST_COLUMNS: [&str; 6] = [
+    "x_world",
+    "y_world",
+    "z_world",
+    "x_tracker",
+    "y_tracker",
+    "z_tracker",
+];
+
+/// Parse a nests CSV (columns by name, `#` comments); errors carry the line number.
+pub fn parse_nest_csv(text: &str) -> Result<Vec<Nest>, (usize, String)> {
+    let t = table(text)?;
+    let cols = NEST_COLUMNS.map(|name| t.col(name));
+    let mut idx = [0usize; 6];
+    for (k, c) in cols.into_iter().enumerate() {
+        idx[k] = c?;
+    }
+    t.rows
+        .iter()
+        .map(|(line, f)| {
+            let mut v = [0.0; 6];
+            for k in 0..6 {
+                v[k] = number(f, idx[k], NEST_COLUMNS[k], *line)?;
+            }
+            Ok(Nest {
+                world: [v[0], v[1], v[2]],
+                tracker: [v[3], v[4], v[5]],
+            })
+        })
+        .collect()
+}
+
+/// Read a nests CSV.
+pub fn read_nest_csv(path: &Path) -> Result<Vec<Nest>, IoError> {
+    parse_nest_csv(&read_text(path)?).map_err(csv_err(path))
+}
+
 /// The header of a ball measurement CSV.
 pub const BALL_HEADER: &str = "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz,payload_kg";
 
@@ -261,6 +309,26 @@ mod tests {
         let e = parse_point_csv("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,2,abc\n").unwrap_err();
         assert_eq!(e.0, 2);
         assert!(e.1.contains("`z`"), "{}", e.1);
+    }
+
+    #[test]
+    fn nests_csv_parses_and_refuses_bad_rows() {
+        let text = "# nests\nx_world,y_world,z_world,x_tracker,y_tracker,z_tracker\n\
+                    1,2,3,4,5,6\n\n7,8,9,10,11,12\n";
+        let n = parse_nest_csv(text).unwrap();
+        assert_eq!(n.len(), 2);
+        assert_eq!(n[1].world, [7.0, 8.0, 9.0]);
+        assert_eq!(n[1].tracker, [10.0, 11.0, 12.0]);
+        let e = parse_nest_csv("x_world,y_world\n").unwrap_err();
+        assert!(e.1.contains("z_world"), "{e:?}");
+        let head = "x_world,y_world,z_world,x_tracker,y_tracker,z_tracker\n";
+        let e = parse_nest_csv(&format!("{head}1,2,3,4,5,x\n")).unwrap_err();
+        assert_eq!(e.0, 2);
+        let e = parse_nest_csv(&format!("{head}1,2,3\n")).unwrap_err();
+        assert!(e.1.contains("x_tracker"), "{e:?}");
+        let e = parse_nest_csv(&format!("{head}1,2,3,4,5,inf\n")).unwrap_err();
+        assert!(e.1.contains("not finite"), "{e:?}");
+        assert!(parse_nest_csv("").is_err());
     }
 
     #[test]
