@@ -14,6 +14,9 @@
 //!
 //! stdout carries only the result (text, or JSON with `--json`); logs and progress go to
 //! stderr (`-v`, `-vv`, `-q`, `RUST_LOG`).
+// Library code returns typed errors, never panics; long functions are split into steps.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 mod batch;
 mod compensate;

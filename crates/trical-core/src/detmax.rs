@@ -219,14 +219,8 @@ pub fn add_scores(pool: &Pool, poses: &[usize]) -> Result<Vec<f64>> {
         .collect())
 }
 
-/// Choose `quota[g]` poses of every group g by DETMAX.
-pub fn detmax(
-    pool: &Pool,
-    quota: &[usize],
-    opts: &DetmaxOptions,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<Selection> {
-    let m = pool.m;
+/// The pool poses of every group, after checking that each group can meet its quota.
+fn group_members(pool: &Pool, quota: &[usize]) -> Result<Vec<Vec<usize>>> {
     let groups = quota.len();
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); groups];
     for (i, &g) in pool.group.iter().enumerate() {
@@ -245,6 +239,100 @@ pub fn detmax(
             });
         }
     }
+    Ok(members)
+}
+
+/// A random selection within the quotas (the starts after the greedy one).
+fn random_start(members: &[Vec<usize>], quota: &[usize], rng: &mut StdRng) -> Vec<usize> {
+    let mut sel = Vec::with_capacity(quota.iter().sum());
+    for (g, q) in quota.iter().enumerate() {
+        let mut c = members[g].clone();
+        c.shuffle(rng);
+        sel.extend_from_slice(&c[..*q]);
+    }
+    sel
+}
+
+/// Factor the information matrix, or say that it lost positive definiteness.
+fn refactor(st: &mut State) -> Result<()> {
+    if st.factor() {
+        Ok(())
+    } else {
+        Err(CoreError::Numerical {
+            what: "DETMAX information matrix lost positive definiteness".into(),
+        })
+    }
+}
+
+/// Exchanges from the selection `sel` until the pose added is the one removed (or
+/// `max_exchanges`); `st` holds the selection's information matrix. Returns the count.
+fn exchange(
+    st: &mut State,
+    pool: &Pool,
+    groups: usize,
+    sel: &mut [usize],
+    max_exchanges: usize,
+) -> Result<usize> {
+    let mut selected = vec![false; pool.len()];
+    for &i in sel.iter() {
+        selected[i] = true;
+    }
+    let mut exchanges = 0;
+    while exchanges < max_exchanges {
+        refactor(st)?;
+        // Add: the unselected pose that raises det most.
+        let mut add = None;
+        let mut add_score = f64::NEG_INFINITY;
+        for i in 0..pool.len() {
+            if selected[i] || pool.group[i] >= groups {
+                continue;
+            }
+            let s = st.score(pool.block(i), 1.0);
+            if s > add_score {
+                add_score = s;
+                add = Some(i);
+            }
+        }
+        let Some(add) = add else { break };
+        st.update(pool.block(add), 1.0);
+        refactor(st)?;
+        // Remove: among the group's selected poses and the new one, the least loss.
+        let g = pool.group[add];
+        let mut rem = add;
+        let mut rem_score = st.score(pool.block(add), -1.0);
+        for &j in sel.iter() {
+            if pool.group[j] != g {
+                continue;
+            }
+            let s = st.score(pool.block(j), -1.0);
+            if s > rem_score {
+                rem_score = s;
+                rem = j;
+            }
+        }
+        st.update(pool.block(rem), -1.0);
+        if rem == add {
+            break;
+        }
+        selected[add] = true;
+        selected[rem] = false;
+        if let Some(pos) = sel.iter().position(|&j| j == rem) {
+            sel[pos] = add;
+        }
+        exchanges += 1;
+    }
+    Ok(exchanges)
+}
+
+/// Choose `quota[g]` poses of every group g by DETMAX.
+pub fn detmax(
+    pool: &Pool,
+    quota: &[usize],
+    opts: &DetmaxOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Selection> {
+    let m = pool.m;
+    let members = group_members(pool, quota)?;
     let n: usize = quota.iter().sum();
     if 3 * n < m {
         return Err(CoreError::TooFewMeasurements {
@@ -256,25 +344,16 @@ pub fn detmax(
     let mut best: Option<Selection> = None;
     let mut st = State::new(m);
     let ridge = 1e-9;
-    for start in 0..opts.starts.max(1) {
-        progress(start, opts.starts.max(1));
+    let starts = opts.starts.max(1);
+    for start in 0..starts {
+        progress(start, starts);
         // The first start is the greedy selection (so DETMAX is never worse than greedy),
         // the others random within the quotas.
-        let mut selected = vec![false; pool.len()];
         let mut sel: Vec<usize> = if start == 0 && opts.greedy_start {
             greedy(pool, quota)?.poses
         } else {
-            let mut sel = Vec::with_capacity(n);
-            for (g, q) in quota.iter().enumerate() {
-                let mut c = members[g].clone();
-                c.shuffle(&mut rng);
-                sel.extend_from_slice(&c[..*q]);
-            }
-            sel
+            random_start(&members, quota, &mut rng)
         };
-        for &i in &sel {
-            selected[i] = true;
-        }
         st.a.iter_mut().for_each(|x| *x = 0.0);
         for i in 0..m {
             st.a[i * m + i] = ridge;
@@ -282,58 +361,7 @@ pub fn detmax(
         for &i in &sel {
             st.update(pool.block(i), 1.0);
         }
-        let mut exchanges = 0;
-        while exchanges < opts.max_exchanges {
-            if !st.factor() {
-                return Err(CoreError::Numerical {
-                    what: "DETMAX information matrix lost positive definiteness".into(),
-                });
-            }
-            // Add: the unselected pose that raises det most.
-            let mut add = None;
-            let mut add_score = f64::NEG_INFINITY;
-            for i in 0..pool.len() {
-                if selected[i] || pool.group[i] >= groups {
-                    continue;
-                }
-                let s = st.score(pool.block(i), 1.0);
-                if s > add_score {
-                    add_score = s;
-                    add = Some(i);
-                }
-            }
-            let Some(add) = add else { break };
-            st.update(pool.block(add), 1.0);
-            if !st.factor() {
-                return Err(CoreError::Numerical {
-                    what: "DETMAX information matrix lost positive definiteness".into(),
-                });
-            }
-            // Remove: among the group's selected poses and the new one, the least loss.
-            let g = pool.group[add];
-            let mut rem = add;
-            let mut rem_score = st.score(pool.block(add), -1.0);
-            for &j in &sel {
-                if pool.group[j] != g {
-                    continue;
-                }
-                let s = st.score(pool.block(j), -1.0);
-                if s > rem_score {
-                    rem_score = s;
-                    rem = j;
-                }
-            }
-            st.update(pool.block(rem), -1.0);
-            if rem == add {
-                break;
-            }
-            selected[add] = true;
-            selected[rem] = false;
-            if let Some(pos) = sel.iter().position(|&j| j == rem) {
-                sel[pos] = add;
-            }
-            exchanges += 1;
-        }
+        let exchanges = exchange(&mut st, pool, quota.len(), &mut sel, opts.max_exchanges)?;
         let log_det = log_det_of(pool, &sel);
         if best.as_ref().is_none_or(|b| log_det > b.log_det) {
             best = Some(Selection {
@@ -343,7 +371,7 @@ pub fn detmax(
             });
         }
     }
-    progress(opts.starts.max(1), opts.starts.max(1));
+    progress(starts, starts);
     best.ok_or(CoreError::Numerical {
         what: "DETMAX found no selection".into(),
     })

@@ -1,4 +1,7 @@
 #![doc = include_str!("../README.md")]
+// Library code returns typed errors, never panics; long functions are split into steps.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 pub mod artifact;
 pub mod chain;

@@ -3,6 +3,9 @@
 //! For now: reading model files with the path in every error, and writing files whole or
 //! not at all. The cell drivers (Sylvac indicators, KUKAVARPROXY, the campaign runner and
 //! the simulated cell) will live here too.
+// Library code returns typed errors, never panics; long functions are split into steps.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 pub mod campaign;
 pub mod cell;

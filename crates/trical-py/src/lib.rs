@@ -8,6 +8,9 @@
 //! message (the table is in `errors.rs`). The package's public face is
 //! `python/trical/__init__.py` (and `trical.simulate`); the types are in
 //! `python/trical/_trical.pyi`.
+// Library code returns typed errors, never panics; long functions are split into steps.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+#![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 mod artifact;
 mod compensate;
