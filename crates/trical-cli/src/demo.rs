@@ -161,7 +161,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         campaign::run(
             &mut r,
             &mut pr,
-            &plan_file,
+            &campaign::CampaignInputs::new(&plan_file, &nominal, &artifact),
             &a.out,
             &CampaignSettings::default(),
             false,

@@ -19,13 +19,16 @@ pub const INPUT: u8 = 1;
 pub const BOUND: u8 = 2;
 /// A device failed, or the OS failed to read or write a file.
 pub const IO: u8 = 3;
+/// Stopped by the user (Ctrl-C, SIGINT): 128 + 2, as shells report it.
+pub const INTERRUPTED: u8 = 130;
 
-/// The severity order of the codes when several failures meet (a batch): I/O (3) over
-/// bound (2) over input (1) over ok (0). A failed bound is a verdict on a real robot
+/// The severity order of the codes when several failures meet (a batch): the user's
+/// Ctrl-C (130) over I/O (3) over bound (2) over input (1) over ok (0). A failed bound is a verdict on a real robot
 /// that somebody must act on, so a broken folder elsewhere must not hide it; an I/O
 /// failure says the verdicts themselves may be incomplete, so it wins over both.
 pub fn worst(a: u8, b: u8) -> u8 {
     let rank = |c: u8| match c {
+        INTERRUPTED => 4,
         IO => 3,
         BOUND => 2,
         INPUT => 1,
@@ -71,7 +74,9 @@ pub fn code(e: &anyhow::Error) -> u8 {
             match x {
                 CampaignError::Device { .. } | CampaignError::Centering { .. } => IO,
                 CampaignError::Io(io) => io_code(io),
-                CampaignError::Stopped { .. } => INPUT,
+                CampaignError::Stopped { .. } => INTERRUPTED,
+                // The folder is in use or holds another campaign; bad plan or settings.
+                _ => INPUT,
             }
         } else if let Some(x) = c.downcast_ref::<IoError>() {
             io_code(x)

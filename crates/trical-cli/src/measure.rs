@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::bail;
-use trical_io::campaign::{self, CampaignSettings};
+use trical_io::campaign::{self, CampaignError, CampaignInputs, CampaignSettings};
 use trical_io::cell::Cell;
 use trical_io::centering::CenteringSettings;
 use trical_io::plan_file::PlanFile;
@@ -34,10 +34,38 @@ pub struct MeasureArgs {
     seed: u64,
 }
 
+/// A campaign error with the flag that helps, and its exit status (a stop by Ctrl-C: 130).
+fn hinted(e: CampaignError) -> anyhow::Error {
+    let hint = match &e {
+        CampaignError::Device { .. }
+        | CampaignError::Centering { .. }
+        | CampaignError::Stopped { .. } => {
+            " (the same `trical measure` with --resume continues it)"
+        }
+        CampaignError::AlreadyRecorded { .. } => {
+            " (--resume continues it; --out chooses another folder)"
+        }
+        CampaignError::NotACampaign { .. } | CampaignError::Mismatch { .. } => {
+            " (--out chooses another folder for a new campaign)"
+        }
+        _ => "",
+    };
+    let message = format!("{e}{hint}");
+    let code = crate::exit::code(&anyhow::Error::new(e));
+    anyhow::Error::new(crate::exit::Coded { code, message })
+}
+
 /// Run `trical measure`.
 pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
     let cell = Cell::read(&a.cell)?;
     let plan = PlanFile::read(&a.plan)?;
+    let model = trical_io::read_robot(&cell.robot.model)?;
+    let artifact = trical_io::read_artifact(&cell.artifact.file)?;
+    let cell_name = format!("{} ({})", a.cell.display(), cell.robot.driver);
+    let inputs = CampaignInputs {
+        cell: &cell_name,
+        ..CampaignInputs::new(&plan, &model, &artifact)
+    };
     let c = &cell.centering;
     let settings = CampaignSettings {
         centering: CenteringSettings {
@@ -49,7 +77,10 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
         ..CampaignSettings::default()
     };
     let stop = Arc::new(AtomicBool::new(false));
-    let rt = tokio::runtime::Builder::new_current_thread()
+    // One worker thread: the Ctrl-C watcher runs there even while the in-process
+    // simulated cell keeps the campaign's thread busy without ever yielding.
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
         .enable_all()
         .build()?;
     let bar = crate::progress::bar(
@@ -76,7 +107,6 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             "sim" => {
                 let truth_path = cell.robot.truth.as_ref().unwrap_or(&cell.robot.model);
                 let truth = trical_io::read_robot(truth_path)?;
-                let artifact = trical_io::read_artifact(&cell.artifact.file)?;
                 let home = plan
                     .poses
                     .first()
@@ -87,14 +117,15 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
                 Ok(campaign::run(
                     &mut r,
                     &mut p,
-                    &plan,
+                    &inputs,
                     &a.out,
                     &settings,
                     a.resume,
                     stop.clone(),
                     &mut on_progress,
                 )
-                .await?)
+                .await
+                .map_err(hinted)?)
             }
             "kukavarproxy" => {
                 // The real cell: the KRL contract over KUKAVARPROXY, three Sylvac lines.
@@ -124,20 +155,27 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
                 Ok(campaign::run(
                     &mut robot,
                     &mut probe,
-                    &plan,
+                    &inputs,
                     &a.out,
                     &settings,
                     a.resume,
                     stop.clone(),
                     &mut on_progress,
                 )
-                .await?)
+                .await
+                .map_err(hinted)?)
             }
             other => bail!("robot driver `{other}` is not `sim` or `kukavarproxy`"),
         }
     });
     bar.finish_and_clear();
     let s = summary?;
+    if let Some(h) = &s.lock_taken_over {
+        log::warn!(
+            "{}: took over the stale campaign lock of {h} (that run is gone)",
+            a.out.display()
+        );
+    }
     if json {
         crate::output::json_line(&serde_json::json!({
             "files": [s.csv.display().to_string(), s.mcap.display().to_string()],

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{data, trical};
+use common::{data, s, trical};
 
 #[test]
 fn plan_measure_identify_on_the_simulated_cell() {
@@ -121,4 +121,176 @@ fn an_unreachable_controller_is_a_device_failure_with_exit_status_3() {
     ]);
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("127.0.0.1:9"), "{err}");
+}
+
+/// A plan of `per_ball` poses per ball on the thesis cell, in `dir/plan.json`.
+fn small_plan(dir: &std::path::Path, per_ball: usize) -> String {
+    let plan = dir.join("plan.json");
+    let (code, _, err) = trical(&[
+        "plan",
+        "--robot",
+        s(&data("robots/kr6-r700-sixx.toml")),
+        "--artifact",
+        s(&data("artifacts/thesis-4ball.toml")),
+        "--cell",
+        s(&data("cells/thesis-cell.toml")),
+        "--pool",
+        "1200",
+        "--per-ball",
+        &per_ball.to_string(),
+        "--out",
+        s(&plan),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    s(&plan).to_string()
+}
+
+/// `trical measure` on the simulated cell, running in the background.
+fn spawn_measure(plan: &str, out: &std::path::Path, extra: &[&str]) -> std::process::Child {
+    std::process::Command::new(env!("CARGO_BIN_EXE_trical"))
+        .args(["measure", "--cell", s(&data("cells/thesis-cell.toml"))])
+        .args(["--plan", plan, "--out", s(out)])
+        .args(extra)
+        .env_remove("RUST_LOG")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Wait until `csv` holds at least `rows` complete rows (or the child has exited).
+fn wait_for_rows(csv: &std::path::Path, rows: usize, child: &mut std::process::Child) {
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(csv)
+            .map(|t| t.matches('\n').count().saturating_sub(1))
+            .unwrap_or(0);
+        if n >= rows || child.try_wait().unwrap().is_some() {
+            return;
+        }
+        assert!(t0.elapsed().as_secs() < 120, "no row recorded");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+fn sigint(child: &std::process::Child) {
+    let ok = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok);
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_on_the_simulated_cell_exits_130_with_complete_rows_and_a_closed_mcap() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = small_plan(dir.path(), 10);
+    let run = dir.path().join("run");
+    let mut child = spawn_measure(&plan, &run, &[]);
+    let csv = run.join("measurements.csv");
+    wait_for_rows(&csv, 1, &mut child);
+    sigint(&child);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume"), "the CLI adds the flag: {err}");
+    // Every row complete: the header's 12 fields and a newline.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.ends_with('\n'));
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(!rows.is_empty() && rows.len() < 40, "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r.split(',').count() == 12), "{text}");
+    // The MCAP was finished: its summary and footer read back, the last event is the stop.
+    let bytes = std::fs::read(run.join("session.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    assert!(summary.stats.is_some_and(|s| s.message_count > 5));
+    let last = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/events")
+        .last()
+        .unwrap();
+    let ev: serde_json::Value = serde_json::from_slice(&last.data).unwrap();
+    assert_eq!(ev["event"], "stopped", "{ev}");
+    // Resuming completes the plan, each pose once.
+    let (code, outp, err) = trical(&[
+        "measure",
+        "--cell",
+        s(&data("cells/thesis-cell.toml")),
+        "--plan",
+        &plan,
+        "--out",
+        s(&run),
+        "--resume",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        outp.contains(&format!("{} already recorded", rows.len())),
+        "{outp}"
+    );
+    let mut idx: Vec<usize> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    idx.sort();
+    assert_eq!(idx, (1..=40).collect::<Vec<_>>());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_second_measure_on_a_running_folder_exits_1_naming_the_holder() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = small_plan(dir.path(), 10);
+    let run = dir.path().join("run");
+    let mut first = spawn_measure(&plan, &run, &[]);
+    wait_for_rows(&run.join("measurements.csv"), 1, &mut first);
+    let (code, _, err) = trical(&[
+        "measure",
+        "--cell",
+        s(&data("cells/thesis-cell.toml")),
+        "--plan",
+        &plan,
+        "--out",
+        s(&run),
+        "--resume",
+    ]);
+    let still_running = first.try_wait().unwrap().is_none();
+    sigint(&first);
+    let _ = first.wait();
+    assert!(
+        still_running,
+        "the first run ended before the second started"
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains(&format!("pid {}", first.id())), "{err}");
+}
+
+#[test]
+fn resuming_a_ball_file_that_is_not_a_campaign_exits_1_and_leaves_it_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = small_plan(dir.path(), 3);
+    let run = dir.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let csv = run.join("measurements.csv");
+    common::simulate_balls(&csv, 3, 1);
+    let before = std::fs::read(&csv).unwrap();
+    let (code, _, err) = trical(&[
+        "measure",
+        "--cell",
+        s(&data("cells/thesis-cell.toml")),
+        "--plan",
+        &plan,
+        "--out",
+        s(&run),
+        "--resume",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("pose"), "{err}");
+    assert_eq!(std::fs::read(&csv).unwrap(), before, "byte-identical");
 }

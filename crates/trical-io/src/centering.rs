@@ -32,6 +32,48 @@ impl Default for CenteringSettings {
     }
 }
 
+/// A setting outside its physical range: which field (as the cell file names it) and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct InvalidSetting {
+    /// The field, e.g. `centering.max_step_mm`.
+    pub field: &'static str,
+    /// What is wrong with its value.
+    pub reason: String,
+}
+
+/// `Ok` if `v` is finite and above zero; otherwise why not, naming `field`.
+pub(crate) fn positive(field: &'static str, v: f64, unit: &str) -> Result<(), InvalidSetting> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(InvalidSetting {
+            field,
+            reason: format!("{v} {unit} is not a finite value above zero"),
+        })
+    }
+}
+
+impl CenteringSettings {
+    /// Check every value is usable before the robot moves: an infinite or NaN step limit
+    /// would let one centring move crash the probe into the ball, a zero one never moves.
+    /// The cell file's reader calls this for `[centering]`; the campaign calls it again.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        positive("centering.tolerance_um", self.tolerance_mm * 1e3, "µm")?;
+        positive("centering.max_step_mm", self.max_step_mm, "mm")?;
+        if self.max_iterations == 0 {
+            return Err(InvalidSetting {
+                field: "centering.max_iterations",
+                reason: "0 moves: centring could never move".into(),
+            });
+        }
+        if let Some(b) = self.accept_below_mm {
+            positive("accept_below_mm", b, "mm")?;
+        }
+        Ok(())
+    }
+}
+
 /// Why centring stopped without success.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CenteringFailure {
@@ -220,6 +262,38 @@ mod tests {
             assert!(r_true.norm() < 0.003 * 3f64.sqrt() + 0.006, "{r_true}");
         }
         assert!(total_moves >= start.len() * 2);
+    }
+
+    #[test]
+    fn infinite_nan_and_zero_settings_are_refused_naming_the_field() {
+        let ok = CenteringSettings::default();
+        assert_eq!(ok.validate(), Ok(()));
+        for bad in [f64::INFINITY, f64::NAN, 0.0, -1.0] {
+            let e = CenteringSettings {
+                max_step_mm: bad,
+                ..ok
+            }
+            .validate()
+            .unwrap_err();
+            assert_eq!(e.field, "centering.max_step_mm", "{bad}");
+            let e = CenteringSettings {
+                tolerance_mm: bad,
+                ..ok
+            }
+            .validate()
+            .unwrap_err();
+            assert_eq!(e.field, "centering.tolerance_um", "{bad}");
+        }
+        let e = CenteringSettings {
+            max_iterations: 0,
+            ..ok
+        };
+        assert_eq!(e.validate().unwrap_err().field, "centering.max_iterations");
+        let e = CenteringSettings {
+            accept_below_mm: Some(f64::NAN),
+            ..ok
+        };
+        assert_eq!(e.validate().unwrap_err().field, "accept_below_mm");
     }
 
     #[test]

@@ -40,7 +40,16 @@ pub enum DeviceError {
         /// Its meaning.
         reason: String,
     },
-    /// An indicator error other than "not touching" (ERR0, ERR1, ERR2, garbage).
+    /// The robot's joint readback (`$AXIS_ACT`) does not match the motion just commanded:
+    /// not finite, outside the joint limits, off the PTP target, or frozen or jumping
+    /// after a relative move. Recording it would fake a measurement.
+    #[error("robot joint readback: {reason}")]
+    Readback {
+        /// What is wrong, with the values.
+        reason: String,
+    },
+    /// An indicator error other than "not touching" (ERR0, ERR1, ERR2, garbage), or a
+    /// reading beyond the indicator's stroke.
     #[error("indicator {index}: {reason}")]
     Indicator {
         /// 1, 2 or 3.

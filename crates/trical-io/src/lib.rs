@@ -5,6 +5,8 @@
 //! the simulated cell) will live here too.
 
 pub mod campaign;
+pub mod campaign_identity;
+pub mod campaign_lock;
 pub mod cell;
 pub mod centering;
 pub mod devices;

@@ -7,13 +7,13 @@ use common::{check_rows, small_plan};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use trical_io::campaign::{self, CampaignError, CampaignSettings};
+use trical_io::campaign::{self, CampaignError, CampaignInputs, CampaignSettings};
 use trical_io::measurements::read_ball_csv;
 use trical_io::simcell::{Faults, SimCell};
 
 #[tokio::test]
 async fn a_campaign_with_a_dropped_link_completes_with_resume() {
-    let (_, truth, art, plan) = small_plan(3);
+    let (nominal, truth, art, plan) = small_plan(3);
     let dir = tempfile::tempdir().unwrap();
     let home = plan.poses[0].approach_deg.map(f64::to_radians);
     let settings = CampaignSettings::default();
@@ -31,7 +31,7 @@ async fn a_campaign_with_a_dropped_link_completes_with_resume() {
     let e = campaign::run(
         &mut r,
         &mut p,
-        &plan,
+        &CampaignInputs::new(&plan, &nominal, &art),
         dir.path(),
         &settings,
         false,
@@ -44,24 +44,24 @@ async fn a_campaign_with_a_dropped_link_completes_with_resume() {
         panic!("{e}")
     };
     assert!(done > 0 && done < total, "{done}/{total}");
-    // Running again without --resume refuses to overwrite.
+    // Running again without resuming refuses to overwrite, with its own error.
     let cell2 = SimCell::new(&truth, &art, home, 2);
     cell2.set_encoder_noise_deg(0.0);
     let (mut r2, mut p2) = (cell2.clone(), cell2.clone());
-    assert!(
+    assert!(matches!(
         campaign::run(
             &mut r2,
             &mut p2,
-            &plan,
+            &CampaignInputs::new(&plan, &nominal, &art),
             dir.path(),
             &settings,
             false,
             stop.clone(),
             &mut |_| {}
         )
-        .await
-        .is_err()
-    );
+        .await,
+        Err(CampaignError::AlreadyRecorded { .. })
+    ));
     // A torn last line from the crash is tolerated.
     let csv = dir.path().join("measurements.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
@@ -75,7 +75,7 @@ async fn a_campaign_with_a_dropped_link_completes_with_resume() {
     let s = campaign::run(
         &mut r2,
         &mut p2,
-        &plan,
+        &CampaignInputs::new(&plan, &nominal, &art),
         dir.path(),
         &settings,
         true,
@@ -92,7 +92,7 @@ async fn a_campaign_with_a_dropped_link_completes_with_resume() {
 
 #[tokio::test]
 async fn ctrl_c_stops_between_motions_and_keeps_what_was_measured() {
-    let (_, truth, art, plan) = small_plan(3);
+    let (nominal, truth, art, plan) = small_plan(3);
     let dir = tempfile::tempdir().unwrap();
     let cell = SimCell::new(
         &truth,
@@ -107,7 +107,7 @@ async fn ctrl_c_stops_between_motions_and_keeps_what_was_measured() {
     let e = campaign::run(
         &mut r,
         &mut p,
-        &plan,
+        &CampaignInputs::new(&plan, &nominal, &art),
         dir.path(),
         &CampaignSettings::default(),
         false,

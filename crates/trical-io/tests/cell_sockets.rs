@@ -78,6 +78,9 @@ where
     // full 0.003-mm centring a matter of luck; the measurement uses the residual anyway.
     let mut settings = CampaignSettings::default();
     settings.centering.accept_below_mm = Some(0.05);
+    let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
+    let artifact = art();
+    let inputs = campaign::CampaignInputs::new(plan, &nominal, &artifact);
     let mut sessions = 0;
     // Bounded: the client normally rides over the drop; otherwise resume once or twice.
     for attempt in 0..3 {
@@ -85,7 +88,7 @@ where
         let r = campaign::run(
             &mut robot,
             &mut probe,
-            plan,
+            &inputs,
             dir.path(),
             &settings,
             attempt > 0,

@@ -157,5 +157,13 @@ pub fn campaign_err(e: trical_io::campaign::CampaignError) -> PyErr {
         e @ (CampaignError::Device { .. }
         | CampaignError::Centering { .. }
         | CampaignError::Stopped { .. }) => DeviceError::new_err(e.to_string()),
+        // The folder is in use, already holds a campaign, or holds another one.
+        e @ (CampaignError::Locked { .. }
+        | CampaignError::AlreadyRecorded { .. }
+        | CampaignError::NotACampaign { .. }
+        | CampaignError::Mismatch { .. }) => TricalIOError::new_err(e.to_string()),
+        e @ (CampaignError::UnknownBall { .. } | CampaignError::Settings(_)) => {
+            pyo3::exceptions::PyValueError::new_err(e.to_string())
+        }
     }
 }

@@ -66,6 +66,7 @@ enum Running {
 pub struct SimCell {
     running: Option<Running>,
     truth: RobotModel,
+    artifact: CoreArtifact,
     centering: CenteringSettings,
     seed: u64,
 }
@@ -131,6 +132,7 @@ impl SimCell {
         Ok(SimCell {
             running: Some(running),
             truth: s.truth,
+            artifact: s.artifact,
             centering: s.centering,
             seed: s.seed,
         })
@@ -556,7 +558,10 @@ impl SimCell {
             let mut on_progress = |p: Progress| watcher.on_progress(p);
             run_campaign(
                 running,
-                &plan_file,
+                &campaign::CampaignInputs {
+                    cell: "trical.SimCell",
+                    ..campaign::CampaignInputs::new(&plan_file, &self.truth, &self.artifact)
+                },
                 &out,
                 &settings,
                 resume,
@@ -593,13 +598,14 @@ impl SimCell {
 /// Run the campaign on whichever cell is running; the simulated motion time (in process).
 fn run_campaign(
     running: &Running,
-    plan: &trical_io::plan_file::PlanFile,
+    inputs: &campaign::CampaignInputs<'_>,
     out: &std::path::Path,
     settings: &CampaignSettings,
     resume: bool,
     stop: Arc<AtomicBool>,
     on_progress: &mut dyn FnMut(Progress),
 ) -> Result<(Summary, Option<f64>), CampaignError> {
+    let plan = inputs.plan;
     match running {
         Running::InProcess(cell) => {
             let rt = tokio::runtime::Builder::new_current_thread()
@@ -615,7 +621,7 @@ fn run_campaign(
             let s = rt.block_on(campaign::run(
                 &mut r,
                 &mut p,
-                plan,
+                inputs,
                 out,
                 settings,
                 resume,
@@ -640,7 +646,7 @@ fn run_campaign(
                 let summary = campaign::run(
                     &mut robot,
                     &mut probe,
-                    plan,
+                    inputs,
                     out,
                     settings,
                     resume,

@@ -55,7 +55,10 @@ pub struct VcOptions {
     pub port: u16,
     /// Most clients served at once (KUKAVARPROXY: 10); more are closed on accept.
     pub max_clients: usize,
-    /// A client silent for this long is dropped (KUKAVARPROXY: about 30 s).
+    /// A client that sends no complete request for this long is dropped (KUKAVARPROXY:
+    /// about 30 s). Bytes that do not complete a request do not count: a client
+    /// trickling one byte at a time cannot keep its slot. A client that does not read
+    /// its replies for this long is dropped too.
     pub idle_timeout: Duration,
     /// Time acceleration: motion and settle times are divided by it (≥ 1 in tests).
     pub time_scale: f64,
@@ -539,14 +542,18 @@ async fn accept_loop(
 }
 
 /// Serve one client, one request at a time. Ends on EOF, an I/O error, a request that
-/// does not decode, the idle timeout, an injected drop or shutdown.
+/// does not decode, the idle timeout (no complete request within it, or a reply the
+/// client does not read within it), an injected drop or shutdown.
 async fn serve(mut stream: TcpStream, shared: Arc<Shared>, mut shutdown: watch::Receiver<bool>) {
     let _ = stream.set_nodelay(true);
     let mut kill = shared.kill.subscribe();
     let mut fb = FrameBuffer::default();
     let mut chunk = [0u8; 4096];
+    let idle = shared.opts.idle_timeout;
+    let mut deadline = tokio::time::Instant::now() + idle;
     loop {
         while let Some(frame) = fb.next_frame() {
+            deadline = tokio::time::Instant::now() + idle;
             let Ok(req) = decode_request(&frame) else {
                 return;
             };
@@ -563,13 +570,18 @@ async fn serve(mut stream: TcpStream, shared: Arc<Shared>, mut shutdown: watch::
                 }
             }
             // One write per reply: clients such as py-openshowvar read a reply with a
-            // single recv.
-            if stream.write_all(&answer.bytes).await.is_err() {
-                return;
+            // single recv. A client that does not read it within the timeout is gone.
+            match tokio::time::timeout(idle, stream.write_all(&answer.bytes)).await {
+                Ok(Ok(())) => {}
+                Ok(Err(_)) => return,
+                Err(_) => {
+                    shared.counters.idle_drops.fetch_add(1, Ordering::Relaxed);
+                    return;
+                }
             }
         }
         tokio::select! {
-            r = tokio::time::timeout(shared.opts.idle_timeout, stream.read(&mut chunk)) => match r {
+            r = tokio::time::timeout_at(deadline, stream.read(&mut chunk)) => match r {
                 Ok(Ok(0)) | Ok(Err(_)) => return,
                 Ok(Ok(n)) => fb.extend(&chunk[..n]),
                 Err(_) => {

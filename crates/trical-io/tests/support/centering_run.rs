@@ -118,7 +118,7 @@ pub async fn run_mode(
     let summary = campaign::run(
         &mut robot,
         &mut probe,
-        plan,
+        &campaign::CampaignInputs::new(plan, nominal, art),
         dir.path(),
         &settings,
         false,
