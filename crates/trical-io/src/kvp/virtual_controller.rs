@@ -128,6 +128,9 @@ pub struct VcStats {
     pub rejected: u64,
     /// Connections dropped for idleness.
     pub idle_drops: u64,
+    /// Connections closed to make room for a new client while every slot was taken
+    /// (the one longest without a complete request).
+    pub evicted: u64,
     /// Requests received.
     pub requests: u64,
     /// `PING` requests.
@@ -141,6 +144,7 @@ struct Counters {
     connections: AtomicU64,
     rejected: AtomicU64,
     idle_drops: AtomicU64,
+    evicted: AtomicU64,
     requests: AtomicU64,
     pings: AtomicU64,
     commands: AtomicU64,
@@ -272,6 +276,7 @@ impl ControllerState {
             connections: c.connections.load(Ordering::Relaxed),
             rejected: c.rejected.load(Ordering::Relaxed),
             idle_drops: c.idle_drops.load(Ordering::Relaxed),
+            evicted: c.evicted.load(Ordering::Relaxed),
             requests: c.requests.load(Ordering::Relaxed),
             pings: c.pings.load(Ordering::Relaxed),
             commands: c.commands.load(Ordering::Relaxed),
@@ -508,31 +513,102 @@ impl Drop for VirtualController {
     }
 }
 
-/// Accept clients until shutdown; at most `max_clients` at once.
+/// A served connection in the slot table: when it last completed a request, and how to
+/// make it leave.
+struct SlotEntry {
+    last_request: std::time::Instant,
+    evict: Arc<Notify>,
+}
+
+/// The connections being served, by id.
+type SlotTable = Arc<Mutex<std::collections::BTreeMap<u64, SlotEntry>>>;
+
+/// One connection's handle on the slot table.
+struct Slot {
+    id: u64,
+    table: SlotTable,
+    evict: Arc<Notify>,
+}
+
+impl Slot {
+    /// A complete request arrived: the connection is active.
+    fn touch(&self) {
+        if let Some(e) = lock(&self.table).get_mut(&self.id) {
+            e.last_request = std::time::Instant::now();
+        }
+    }
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        lock(&self.table).remove(&self.id);
+    }
+}
+
+/// Every slot is taken: ask the connection longest without a complete request to leave,
+/// if that is longer than `grace` (an active client is never evicted). Whether one was.
+fn evict_stalest(table: &SlotTable, grace: Duration) -> bool {
+    let t = lock(table);
+    let stalest = t.values().min_by_key(|e| e.last_request);
+    match stalest {
+        Some(e) if e.last_request.elapsed() >= grace => {
+            e.evict.notify_one();
+            true
+        }
+        _ => false,
+    }
+}
+
+/// Accept clients until shutdown; at most `max_clients` at once. When every slot is
+/// taken, the connection longest without a complete request (a quarter of the idle
+/// timeout at least) makes room: one slow or stuck client cannot hold every slot.
 async fn accept_loop(
     listener: TcpListener,
     shared: Arc<Shared>,
     mut shutdown: watch::Receiver<bool>,
 ) {
     let slots = Arc::new(Semaphore::new(shared.opts.max_clients));
+    let table = SlotTable::default();
+    let mut next_id = 0u64;
+    let grace = shared.opts.idle_timeout / 4;
     loop {
         tokio::select! {
             r = listener.accept() => match r {
-                Ok((stream, _)) => match Arc::clone(&slots).try_acquire_owned() {
-                    Ok(permit) => {
+                Ok((stream, _)) => {
+                    next_id += 1;
+                    let evict = Arc::new(Notify::new());
+                    let slot = Slot { id: next_id, table: Arc::clone(&table), evict: Arc::clone(&evict) };
+                    let (shared, shutdown, slots) = (Arc::clone(&shared), shutdown.clone(), Arc::clone(&slots));
+                    let permit = match Arc::clone(&slots).try_acquire_owned() {
+                        Ok(p) => Some(p),
+                        Err(_) if evict_stalest(&table, grace) => None,
+                        Err(_) => {
+                            shared.counters.rejected.fetch_add(1, Ordering::Relaxed);
+                            drop(stream);
+                            continue;
+                        }
+                    };
+                    tokio::spawn(async move {
+                        let permit = match permit {
+                            Some(p) => p,
+                            None => match tokio::time::timeout(Duration::from_secs(1), slots.acquire_owned()).await {
+                                Ok(Ok(p)) => {
+                                    shared.counters.evicted.fetch_add(1, Ordering::Relaxed);
+                                    p
+                                }
+                                _ => {
+                                    shared.counters.rejected.fetch_add(1, Ordering::Relaxed);
+                                    return;
+                                }
+                            },
+                        };
                         shared.counters.connections.fetch_add(1, Ordering::Relaxed);
-                        let shared = Arc::clone(&shared);
-                        let shutdown = shutdown.clone();
-                        tokio::spawn(async move {
-                            serve(stream, shared, shutdown).await;
-                            drop(permit);
-                        });
-                    }
-                    Err(_) => {
-                        shared.counters.rejected.fetch_add(1, Ordering::Relaxed);
-                        drop(stream);
-                    }
-                },
+                        lock(&slot.table).insert(slot.id, SlotEntry { last_request: std::time::Instant::now(), evict });
+                        serve(stream, shared, shutdown, &slot).await;
+                        drop(slot);
+                        drop(permit);
+                    });
+                }
                 // Out of file descriptors and the like: wait a little, do not spin.
                 Err(_) => tokio::time::sleep(Duration::from_millis(10)).await,
             },
@@ -544,7 +620,12 @@ async fn accept_loop(
 /// Serve one client, one request at a time. Ends on EOF, an I/O error, a request that
 /// does not decode, the idle timeout (no complete request within it, or a reply the
 /// client does not read within it), an injected drop or shutdown.
-async fn serve(mut stream: TcpStream, shared: Arc<Shared>, mut shutdown: watch::Receiver<bool>) {
+async fn serve(
+    mut stream: TcpStream,
+    shared: Arc<Shared>,
+    mut shutdown: watch::Receiver<bool>,
+    slot: &Slot,
+) {
     let _ = stream.set_nodelay(true);
     let mut kill = shared.kill.subscribe();
     let mut fb = FrameBuffer::default();
@@ -554,6 +635,7 @@ async fn serve(mut stream: TcpStream, shared: Arc<Shared>, mut shutdown: watch::
     loop {
         while let Some(frame) = fb.next_frame() {
             deadline = tokio::time::Instant::now() + idle;
+            slot.touch();
             let Ok(req) = decode_request(&frame) else {
                 return;
             };
@@ -589,6 +671,7 @@ async fn serve(mut stream: TcpStream, shared: Arc<Shared>, mut shutdown: watch::
                     return;
                 }
             },
+            () = slot.evict.notified() => return,
             _ = kill.changed() => return,
             _ = shutdown.changed() => return,
         }
