@@ -8,6 +8,8 @@
 #![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 pub mod campaign;
+pub mod campaign_identity;
+pub mod campaign_lock;
 pub mod cell;
 pub mod centering;
 pub mod devices;
