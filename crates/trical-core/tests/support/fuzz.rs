@@ -493,7 +493,12 @@ pub fn run(
                 let msg = IN_CASE
                     .with(|c| c.borrow_mut().take())
                     .unwrap_or_else(|| "panic".into());
-                let _ = std::fs::write(failures_dir().join(format!("{name}-{case}.bin")), &input);
+                if report.panics.len() < 100 {
+                    let _ = std::fs::write(
+                        failures_dir().join(format!("{name}-{case}.bin")),
+                        &input,
+                    );
+                }
                 if report.panics.len() < 1000 {
                     report.panics.push((case, input, msg));
                 }
