@@ -494,10 +494,8 @@ pub fn run(
                     .with(|c| c.borrow_mut().take())
                     .unwrap_or_else(|| "panic".into());
                 if report.panics.len() < 100 {
-                    let _ = std::fs::write(
-                        failures_dir().join(format!("{name}-{case}.bin")),
-                        &input,
-                    );
+                    let _ =
+                        std::fs::write(failures_dir().join(format!("{name}-{case}.bin")), &input);
                 }
                 if report.panics.len() < 1000 {
                     report.panics.push((case, input, msg));
