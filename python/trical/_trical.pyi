@@ -75,7 +75,17 @@ DEFAULT_SIGMA_POINT_MM: float
 ``identify(sigma_point_mm=...)``."""
 
 class TricalError(Exception):
-    """Base class of every error trical raises (besides ValueError for bad arguments)."""
+    """Base class of every error trical raises (besides ValueError for bad arguments).
+
+    The structure of the Rust error, ``None`` where it has none: ``path`` (the file),
+    ``line`` (1-based, header and comments counted), ``field`` (a model-file field such
+    as ``joints[3].limits_deg`` or a CSV column such as ``q1``), ``parameters`` (the
+    undetermined parameters of a rank-deficient identification)."""
+
+    path: str | None
+    line: int | None
+    field: str | None
+    parameters: list[str] | None
 
 class ModelError(TricalError):
     """The robot model (or artifact) is malformed or invalid, or a parameter name is
@@ -94,8 +104,9 @@ class IdentificationError(TricalError):
     message names them), there are too few measurements, an option is invalid, or the
     linear algebra failed."""
 
-class TricalIOError(TricalError):
-    """A file could not be read or written; the message names the path."""
+class TricalIOError(TricalError, OSError):
+    """A file could not be read or written; the message names the path. Also an
+    OSError, so ``except OSError`` catches it."""
 
 class PlanningError(TricalError):
     """Pose planning cannot meet its quota: a ball has too few safe, reachable,

@@ -254,3 +254,53 @@ def test_points_errors(points: trical.Points, tmp_path: Path) -> None:
     path.write_text("\n".join(lines))
     with pytest.raises(trical.MeasurementError, match=r"pts\.csv: line 7: `z`"):
         trical.Points.from_csv(path)
+
+
+# --- leniency and structured errors ------------------------------------------------------
+
+
+def test_excel_exports_read_like_plain_files(tmp_path: Path) -> None:
+    plain = "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n1,10,20,30,40,50,60,0.1,0.2,0.3\n"
+    excel = (
+        "\ufeffball,q1,q2,q3,q4,q5,q6,rx,ry,rz,notes\r\n"
+        '"1","10",20,30,40,50,60,0.1,0.2,0.3,"moved, then centred"\r\n'
+    )
+    path = tmp_path / "excel.csv"
+    path.write_bytes(excel.encode("utf-8"))
+    a = trical.Measurements.from_csv(path)
+    b = trical.Measurements.from_csv_str(plain)
+    assert a.ball.tolist() == b.ball.tolist() == [1]
+    assert np.array_equal(a.q_deg, b.q_deg) and np.array_equal(a.r_mm, b.r_mm)
+    np.testing.assert_allclose(a.q_deg[0], [10, 20, 30, 40, 50, 60], rtol=0, atol=1e-12)
+
+
+def test_csv_errors_carry_path_line_and_field(tmp_path: Path) -> None:
+    path = tmp_path / "far.csv"
+    path.write_text("# exported\nq1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,2,3\n0,0,0,0,0,0,1e308,2,3\n")
+    with pytest.raises(trical.MeasurementError, match="physical range") as e:
+        trical.Points.from_csv(path)
+    assert (e.value.path, e.value.line, e.value.field) == (str(path), 4, "x")
+    assert e.value.parameters is None
+    with pytest.raises(trical.MeasurementError) as e:
+        trical.Measurements.from_csv_str(HEADER + "\n1,0,0,abc,0,0,0,0,0,0,\n")
+    assert (e.value.path, e.value.line, e.value.field) == (None, 2, "q3")
+    # A file that cannot be read: a TricalIOError is an OSError with the path.
+    with pytest.raises(OSError) as o:
+        trical.Measurements.from_csv(tmp_path / "missing.csv")
+    assert isinstance(o.value, trical.TricalIOError)
+    assert o.value.path == o.value.filename == str(tmp_path / "missing.csv")
+    assert o.value.line is None and o.value.field is None
+    assert issubclass(trical.TricalIOError, trical.TricalError)
+    assert issubclass(trical.TricalIOError, OSError)
+    assert trical.TricalIOError.__module__ == "trical"
+
+
+def test_points_beyond_the_joint_limits_are_refused_by_validate(nominal: trical.Robot) -> None:
+    hi = float(nominal.joint_limits_deg()[0, 1])
+    q = np.array([[hi + 6.0, -90.0, 90.0, 0.0, 0.0, 0.0]])
+    far = trical.Points.from_arrays(q, np.zeros((1, 3)))
+    with pytest.raises(trical.MeasurementError, match=r"points\[0\].*q1") as e:
+        trical.validate(nominal, far)
+    assert e.value.field == "q1"
+    q[0, 0] = hi + 4.0  # inside the 5° margin
+    trical.validate(nominal, trical.Points.from_arrays(q, np.zeros((1, 3))))

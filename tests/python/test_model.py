@@ -248,3 +248,23 @@ def test_everything_native_is_exported() -> None:
     simulated = {n for n in native if n.startswith("simulate_")}
     assert simulated == {f"simulate_{n}" for n in trical.simulate.__all__}
     assert native - simulated <= set(trical.__all__), native - simulated - set(trical.__all__)
+
+
+def test_model_errors_carry_the_field_and_the_path(nominal_path: Path, tmp_path: Path) -> None:
+    good = nominal_path.read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(good.replace("world_up = [0.0, 0.0, 1.0]", "world_up = [0.0, 0.0, 1e300]", 1))
+    with pytest.raises(trical.ModelError, match=r"robot model: `gravity.world_up`") as e:
+        trical.Robot.from_toml(bad)
+    assert (e.value.path, e.value.field, e.value.line) == (str(bad), "gravity.world_up", None)
+    text = good.replace("limits_deg = [-190.0, 45.0]", "limits_deg = [-190.0, 45.0, 10.0]", 1)
+    with pytest.raises(trical.ModelError, match="found 3") as e:
+        trical.Robot.from_toml_str(text)
+    assert e.value.field == "joints[2].limits_deg" and e.value.path is None
+
+
+def test_artifact_errors_name_the_artifact(artifact_path: Path) -> None:
+    text = artifact_path.read_text().replace("[-79.539, -330.141, 17.531]", "[1e308, -330.141, 17.531]", 1)
+    with pytest.raises(trical.ModelError, match=r"^artifact: `artifact.balls\[0\].xyz_mm`") as e:
+        trical.Artifact.from_toml_str(text)
+    assert e.value.field == "artifact.balls[0].xyz_mm"

@@ -302,3 +302,27 @@ def test_planned_poses_are_more_observable_than_random_ones(
     assert planned > max(random_o1), (planned, sorted(random_o1))
     # The plan's own O1 (scaled over its pool) is close to that of its poses alone.
     assert plan.observability["O1"] == pytest.approx(planned, rel=0.2)
+
+
+def test_huge_counts_are_value_errors(
+    nominal: trical.Robot, artifact: trical.Artifact, cell: trical.Cell
+) -> None:
+    # Beyond the integer type (10**30) or beyond what a plan can allocate (10**12): the
+    # caller's ValueError naming the argument's bound, not OverflowError or an abort.
+    with pytest.raises(ValueError, match="whole number"):
+        trical.plan(nominal, artifact, cell, per_ball=10**30)
+    with pytest.raises(ValueError, match="whole number"):
+        trical.plan(nominal, artifact, cell, seed=10**30)
+    with pytest.raises(ValueError, match="pool_orientations.*1000000"):
+        trical.plan(nominal, artifact, cell, pool=10**12)
+    with pytest.raises(ValueError, match="per_ball.*1000000"):
+        trical.plan(nominal, artifact, cell, per_ball=10**12, pool=8)
+
+
+def test_cell_errors_name_the_cell_or_collision_model(cell_path: Path, tmp_path: Path) -> None:
+    good = cell_path.read_text()
+    bad = tmp_path / "far-cell.toml"
+    bad.write_text(good.replace("clearance_mm = 5.0", "clearance_mm = 1e308"))
+    with pytest.raises(trical.ModelError, match=r"collision model: `collision.clearance_mm`") as e:
+        trical.Cell.from_toml(bad)
+    assert e.value.path == str(bad) and e.value.field == "collision.clearance_mm"

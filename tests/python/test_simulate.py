@@ -86,8 +86,10 @@ def test_true_robot_options(nominal: trical.Robot) -> None:
             trical.simulate.true_robot(nominal, 3, magnitudes={"angle_deg": bad})
     with pytest.raises(trical.ModelError, match="unknown parameter"):
         trical.simulate.true_robot(nominal, 3, parameters=["zz"])
-    with pytest.raises(OverflowError):
-        trical.simulate.true_robot(nominal, -1)
+    # Integers no seed can be: ValueError naming the range, not OverflowError.
+    for seed in (-1, 10**30):
+        with pytest.raises(ValueError, match="whole number from 0 to 18446744073709551615"):
+            trical.simulate.true_robot(nominal, seed)
 
 
 def test_ball_measurements_layout_limits_and_determinism(
@@ -188,3 +190,15 @@ def test_tracker_points(truth: trical.Robot, thesis_path: Path) -> None:
         trical.simulate.tracker_points(truth, 5, margin_deg=-1.0)
     with pytest.raises(TypeError, match="contradict"):
         trical.simulate.tracker_points(truth, 5, noise={}, noise_free=True)
+
+
+def test_counts_beyond_the_maximum_are_value_errors(truth: trical.Robot, artifact: trical.Artifact) -> None:
+    # 10**12 fits the integer type but cannot be allocated; 10**30 does not fit it. Both
+    # are the caller's ValueError, and neither aborts the process.
+    for n in (10**12, 10**30):
+        with pytest.raises(ValueError, match="per_ball"if n == 10**12 else "whole number"):
+            trical.simulate.ball_measurements(truth, artifact, per_ball=n)
+        with pytest.raises(ValueError):
+            trical.simulate.tracker_points(truth, n)
+    with pytest.raises(ValueError, match="at most 1000000"):
+        trical.simulate.tracker_points(truth, 1_000_001)

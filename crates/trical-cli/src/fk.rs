@@ -54,9 +54,10 @@ pub fn run(args: &FkArgs, json: bool) -> anyhow::Result<()> {
             pose: tcp.to_rows(),
             torques_nm: ws.tau,
         };
+        // A non-finite result is an error, in text as in JSON.
+        let doc = crate::output::finite_json(&line)?;
         if json {
-            serde_json::to_writer(&mut out, &line)?;
-            writeln!(out)?;
+            writeln!(out, "{doc}")?;
         } else {
             let zyx = tcp.zyx().map(f64::to_degrees);
             writeln!(out, "q_deg     {}", fmt6(&line.q_deg, 4))?;

@@ -70,9 +70,10 @@ pub fn run(args: &IkArgs, json: bool) -> anyhow::Result<()> {
             },
             error_mm: err,
         };
+        // A non-finite result is an error, in text as in JSON.
+        let doc = crate::output::finite_json(&line)?;
         if json {
-            serde_json::to_writer(&mut out, &line)?;
-            writeln!(out)?;
+            writeln!(out, "{doc}")?;
         } else {
             writeln!(
                 out,

@@ -63,6 +63,8 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     )?;
     bars.finish();
     let file = PlanFile::new(&model.name, &p);
+    // A plan with a non-finite number (a `null` in plan.json) is refused before writing.
+    crate::output::finite_json(&file)?;
     file.write(&a.out)?;
     let mut out = std::io::stdout().lock();
     if json {

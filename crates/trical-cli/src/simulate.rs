@@ -83,7 +83,7 @@ fn noise(free: bool) -> Noise {
 /// The result on stdout: the JSON summary or the text line.
 fn report(json: bool, doc: serde_json::Value, text: String) -> anyhow::Result<()> {
     if json {
-        crate::output::json_line(&doc)
+        crate::output::finite_json_line(&doc)
     } else {
         crate::output::text(&text)
     }

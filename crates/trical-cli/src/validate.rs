@@ -39,7 +39,9 @@ pub(crate) fn stats_json(s: &ErrorStats) -> Value {
 pub fn run(a: &ValidateArgs, json: bool) -> anyhow::Result<()> {
     let nominal = trical_io::read_robot(&a.nominal)?;
     let calibrated = trical_io::read_robot(&a.calibrated)?;
-    let mut points: Vec<PointMeasurement> = trical_io::measurements::read_point_csv(&a.points)?;
+    // Joints beyond the nominal model's limits (by more than the margin) are refused.
+    let mut points: Vec<PointMeasurement> =
+        trical_io::measurements::read_point_csv_for(&a.points, &nominal)?;
     if points.is_empty() {
         bail!("{}: no point measurements", a.points.display());
     }
@@ -95,6 +97,7 @@ pub fn run(a: &ValidateArgs, json: bool) -> anyhow::Result<()> {
                 })
                 .collect();
         }
+        let doc = crate::output::finite_json(&doc)?;
         writeln!(out, "{doc}")?;
         return Ok(());
     }

@@ -133,3 +133,101 @@ fn errors_are_messages_with_exit_status_1() {
     assert_eq!(code, 0);
     assert!(out.contains("trical"));
 }
+
+#[test]
+fn fk_reads_an_excel_export_like_a_plain_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot = bare_model(dir.path());
+    let robot = robot.to_str().unwrap();
+    let csv = dir.path().join("excel.csv");
+    std::fs::write(
+        &csv,
+        "\u{feff}# from Excel\r\nq1,q2,q3,q4,q5,q6,notes\r\n\"0\",\"-90\",90,0,0,0,\"home, again\"\r\n",
+    )
+    .unwrap();
+    let (code, out, err) = trical(&[
+        "fk",
+        "--robot",
+        robot,
+        "--joints",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // docs/protocols.md: the flange at (470, 0, 750) at home.
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    for (k, want) in [470.0, 0.0, 750.0].iter().enumerate() {
+        assert!(
+            (v["pose"][k][3].as_f64().unwrap() - want).abs() < 1e-9,
+            "{out}"
+        );
+    }
+    // A joint beyond any physical angle: line 4 of the file and the column.
+    std::fs::write(
+        &csv,
+        "\u{feff}# c\r\nq1,q2,q3,q4,q5,q6\r\n0,0,0,0,0,0\r\n0,0,0,0,0,1e300\r\n",
+    )
+    .unwrap();
+    let (code, out, err) = trical(&[
+        "fk",
+        "--robot",
+        robot,
+        "--joints",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.is_empty() || !out.contains("null"), "{out}");
+    assert!(
+        err.contains("excel.csv") && err.contains("line 4") && err.contains("`q6`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn out_of_range_models_and_counts_exit_1_naming_what() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(data("robots/kr6-r700-sixx.toml")).unwrap();
+    let bad = dir.path().join("bad.toml");
+    for (from, to, field) in [
+        (
+            "limits_deg = [-190.0, 45.0]",
+            "limits_deg = [-190.0, 45.0, 1.0]",
+            "joints[2].limits_deg",
+        ),
+        (
+            "world_up = [0.0, 0.0, 1.0]",
+            "world_up = [0.0, 0.0, 1e300]",
+            "gravity.world_up",
+        ),
+    ] {
+        std::fs::write(&bad, good.replacen(from, to, 1)).unwrap();
+        let (code, out, err) = trical(&[
+            "fk",
+            "--robot",
+            bad.to_str().unwrap(),
+            "--q",
+            "0,0,0,0,0,0",
+            "--json",
+        ]);
+        assert_eq!(code, 1, "{out}");
+        assert!(err.contains("bad.toml") && err.contains(field), "{err}");
+    }
+    // A count no machine can allocate is refused before allocating.
+    let out = dir.path().join("m.csv");
+    let (code, _, err) = trical(&[
+        "simulate",
+        "balls",
+        "--truth",
+        data("robots/kr6-r700-sixx.toml").to_str().unwrap(),
+        "--artifact",
+        data("artifacts/thesis-4ball.toml").to_str().unwrap(),
+        "--per-ball",
+        "100000000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("per_ball") && err.contains("1000000"), "{err}");
+    assert!(!out.exists());
+}

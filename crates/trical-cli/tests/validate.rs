@@ -212,3 +212,46 @@ fn validate_refuses_bad_nests() {
     assert_eq!(code, 1);
     assert!(err.contains("line 2") && err.contains("z_tracker"), "{err}");
 }
+
+#[test]
+fn points_beyond_the_joint_limits_exit_1_naming_path_line_and_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let pts = dir.path().join("p.csv");
+    simulate_points(&pts, 3);
+    let nominal = data("robots/kr6-r700-sixx.toml");
+    let run = || {
+        trical(&[
+            "validate",
+            "--nominal",
+            s(&nominal),
+            "--calibrated",
+            s(&nominal),
+            "--points",
+            s(&pts),
+            "--json",
+        ])
+    };
+    assert_eq!(run().0, 0);
+    // Joint 1 of the shipped model stops at ±170°: 300° on the third data row (line 4)
+    // is beyond it by far more than the 5° margin; 174° is within the margin.
+    let text = std::fs::read_to_string(&pts).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[3].split(',').map(str::to_string).collect();
+    cells[0] = "174".into();
+    lines[3] = cells.join(",");
+    std::fs::write(&pts, lines.join("\n") + "\n").unwrap();
+    assert_eq!(run().0, 0, "within the margin");
+    cells[0] = "300".into();
+    lines[3] = cells.join(",");
+    std::fs::write(&pts, lines.join("\n") + "\n").unwrap();
+    let (code, out, err) = run();
+    assert_eq!(code, 1, "{out}");
+    assert!(out.is_empty(), "{out}");
+    assert!(
+        err.contains("p.csv")
+            && err.contains("line 4")
+            && err.contains("q1")
+            && err.contains("limits"),
+        "{err}"
+    );
+}

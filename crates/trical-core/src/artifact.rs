@@ -3,7 +3,8 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{CoreError, Result};
+use crate::error::{CoreError, ModelKind, Result};
+use crate::model::{MAX_LENGTH_MM, check_range};
 
 /// One datum ball.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,10 +43,16 @@ impl Artifact {
         toml::to_string(self).unwrap_or_else(|e| format!("# serialisation failed: {e}\n"))
     }
 
-    /// Check the balls: at least one, unique ids, finite centres, positive diameter.
+    /// Check the balls: at least one, unique ids, centres within ±[`MAX_LENGTH_MM`], a
+    /// positive diameter within it.
     pub fn validate(&self) -> Result<()> {
-        let bad = |field: String, reason: String| CoreError::ModelInvalid { field, reason };
-        if !(self.ball_diameter_mm.is_finite() && self.ball_diameter_mm > 0.0) {
+        let bad = |field: String, reason: String| {
+            CoreError::model_invalid(ModelKind::Artifact, field, reason)
+        };
+        if !(self.ball_diameter_mm.is_finite()
+            && self.ball_diameter_mm > 0.0
+            && self.ball_diameter_mm <= MAX_LENGTH_MM)
+        {
             return Err(bad(
                 "artifact.ball_diameter_mm".into(),
                 format!("{} is not a positive number", self.ball_diameter_mm),
@@ -55,12 +62,13 @@ impl Artifact {
             return Err(bad("artifact.balls".into(), "no [[balls]] given".into()));
         }
         for (k, b) in self.balls.iter().enumerate() {
-            if b.xyz_mm.iter().any(|v| !v.is_finite()) {
-                return Err(bad(
-                    format!("artifact.balls[{k}].xyz_mm"),
-                    "not a finite number".into(),
-                ));
-            }
+            check_range(
+                ModelKind::Artifact,
+                || format!("artifact.balls[{k}].xyz_mm"),
+                &b.xyz_mm,
+                MAX_LENGTH_MM,
+                "mm",
+            )?;
             if self.balls[..k].iter().any(|o| o.id == b.id) {
                 return Err(bad(
                     format!("artifact.balls[{k}].id"),

@@ -10,8 +10,9 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{CoreError, Result};
+use crate::error::{CoreError, ModelKind, Result};
 use crate::frame::Frame;
+use crate::model::{MAX_LENGTH_MM, check_range};
 
 /// A capsule: the points within `radius_mm` of the segment `from_mm`–`to_mm`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -175,13 +176,27 @@ pub struct CollisionWorkspace {
 }
 
 impl CollisionModel {
-    /// Check the values: finite, radii and clearance ≥ 0, frames in range, boxes ordered.
+    /// Check the values: finite and within ±[`MAX_LENGTH_MM`], radii and clearance ≥ 0,
+    /// frames in range, boxes ordered.
     pub fn validate(&self) -> Result<()> {
-        let bad = |field: String, reason: String| CoreError::ModelInvalid { field, reason };
-        if !self.table_z_mm.is_finite() {
-            return Err(bad("collision.table_z_mm".into(), "not finite".into()));
-        }
-        if !self.clearance_mm.is_finite() || self.clearance_mm < 0.0 {
+        let ck = ModelKind::Collision;
+        let bad = |field: String, reason: String| CoreError::model_invalid(ck, field, reason);
+        let mm = MAX_LENGTH_MM;
+        check_range(
+            ck,
+            || "collision.table_z_mm".into(),
+            &[self.table_z_mm],
+            mm,
+            "mm",
+        )?;
+        check_range(
+            ck,
+            || "collision.clearance_mm".into(),
+            &[self.clearance_mm],
+            mm,
+            "mm",
+        )?;
+        if self.clearance_mm < 0.0 {
             return Err(bad("collision.clearance_mm".into(), "must be ≥ 0".into()));
         }
         for (k, c) in self.capsules.iter().enumerate() {
@@ -192,24 +207,22 @@ impl CollisionModel {
                     format!("{} is not -1 (world), 0..6 (links) or 7 (probe)", c.frame),
                 ));
             }
-            if c.from_mm.iter().chain(&c.to_mm).any(|v| !v.is_finite())
-                || c.radius_mm.is_nan()
-                || c.radius_mm < 0.0
-            {
+            check_range(ck, || format!("{f}.from_mm"), &c.from_mm, mm, "mm")?;
+            check_range(ck, || format!("{f}.to_mm"), &c.to_mm, mm, "mm")?;
+            check_range(ck, || format!("{f}.radius_mm"), &[c.radius_mm], mm, "mm")?;
+            if c.radius_mm < 0.0 {
                 return Err(bad(
-                    f,
-                    "coordinates must be finite and the radius ≥ 0".into(),
+                    format!("{f}.radius_mm"),
+                    "the radius must be ≥ 0".into(),
                 ));
             }
         }
         for (k, b) in self.boxes.iter().enumerate() {
-            if (0..3)
-                .any(|i| b.min_mm[i].is_nan() || b.max_mm[i].is_nan() || b.min_mm[i] > b.max_mm[i])
-            {
-                return Err(bad(
-                    format!("collision.boxes[{k}]"),
-                    "min_mm must be ≤ max_mm".into(),
-                ));
+            let f = format!("collision.boxes[{k}]");
+            check_range(ck, || format!("{f}.min_mm"), &b.min_mm, mm, "mm")?;
+            check_range(ck, || format!("{f}.max_mm"), &b.max_mm, mm, "mm")?;
+            if (0..3).any(|i| b.min_mm[i] > b.max_mm[i]) {
+                return Err(bad(f, "min_mm must be ≤ max_mm".into()));
             }
         }
         Ok(())

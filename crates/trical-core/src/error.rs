@@ -12,13 +12,33 @@ pub enum CoreError {
         /// The parser's message, with line and column.
         message: String,
     },
-    /// A field of the robot model has an invalid value.
-    #[error("robot model: `{field}`: {reason}")]
+    /// A field of a model file (robot model, artifact, cell, collision model) has an
+    /// invalid value; `kind` says which file kind, so the message points at the right file.
+    #[error("{kind}: `{field}`: {reason}")]
     ModelInvalid {
+        /// Which kind of file the field is in.
+        kind: ModelKind,
         /// Path of the field, e.g. `joints[3].limits_deg`.
         field: String,
         /// What is wrong with it.
         reason: String,
+    },
+    /// A joint reading beyond the model's limits by more than the allowed margin: no arm
+    /// of this model can report it (a corrupted file, the wrong robot model).
+    #[error(
+        "q{joint} = {value_deg}° is outside the joint limits [{min_deg}, {max_deg}]° by more than the {margin_deg}° margin"
+    )]
+    JointOutsideLimits {
+        /// The joint, 1-based.
+        joint: usize,
+        /// The reading, degrees.
+        value_deg: f64,
+        /// The model's lower limit, degrees.
+        min_deg: f64,
+        /// The model's upper limit, degrees.
+        max_deg: f64,
+        /// The margin allowed beyond the limits, degrees.
+        margin_deg: f64,
     },
     /// A parameter name that trical does not know.
     #[error(
@@ -121,6 +141,47 @@ pub enum CoreError {
         /// Which routine.
         what: String,
     },
+}
+
+/// The kind of model file a [`CoreError::ModelInvalid`] is about: the word the message
+/// starts with, so a user knows which file to open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// A robot model TOML.
+    Robot,
+    /// An artifact TOML.
+    Artifact,
+    /// A cell TOML.
+    Cell,
+    /// The collision model (the `[collision]` section of a cell file).
+    Collision,
+}
+
+impl std::fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ModelKind::Robot => "robot model",
+            ModelKind::Artifact => "artifact",
+            ModelKind::Cell => "cell",
+            ModelKind::Collision => "collision model",
+        })
+    }
+}
+
+impl CoreError {
+    /// A [`CoreError::ModelInvalid`] of a file of `kind`: the constructor every model-file
+    /// reader uses (core, io's cell reader).
+    pub fn model_invalid(
+        kind: ModelKind,
+        field: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> CoreError {
+        CoreError::ModelInvalid {
+            kind,
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
 }
 
 /// Result alias for trical-core.

@@ -7,11 +7,77 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{CoreError, Result};
+use crate::error::{CoreError, ModelKind, Result};
 use crate::params::ParamId;
 
 /// Standard gravity, m/s², the value pinocchio and roboticstoolbox use by default.
 pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// The physical range of every length in a model file or measurement, ±mm (100 m: far
+/// beyond any cell, far below where squares and sums of lengths overflow).
+pub const MAX_LENGTH_MM: f64 = 1e5;
+/// The physical range of every angle in a model file or measurement, ±degrees (ten turns).
+pub const MAX_ANGLE_DEG: f64 = 3600.0;
+/// The largest mass of a link or payload, kg.
+pub const MAX_MASS_KG: f64 = 1e5;
+/// The largest joint compliance, degrees per N·m (real joints are near 1e-4).
+pub const MAX_COMPLIANCE_DEG_PER_NM: f64 = 1.0;
+/// The largest axis speed, degrees per second.
+pub const MAX_SPEED_DEG_S: f64 = 1e5;
+/// The largest component of `gravity.world_up` (a direction; normalised on load).
+pub const MAX_UP_COMPONENT: f64 = 1e5;
+/// How far a joint reading in a measurement or point file may lie beyond the model's
+/// limits, degrees: room for encoder noise and soft limits set inside the model's, and
+/// nothing like a reading no arm of the model can produce (q1 = 5000°).
+pub const JOINT_LIMIT_MARGIN_DEG: f64 = 5.0;
+
+/// Check that every value in `v` is finite and within ±`max` (`unit` for the message);
+/// the error names the field of a file of `kind`.
+pub(crate) fn check_range(
+    kind: ModelKind,
+    field: impl Fn() -> String,
+    v: &[f64],
+    max: f64,
+    unit: &str,
+) -> Result<()> {
+    for x in v {
+        if !x.is_finite() {
+            return Err(CoreError::model_invalid(
+                kind,
+                field(),
+                format!("{x} is not a finite number"),
+            ));
+        }
+        if x.abs() > max {
+            return Err(CoreError::model_invalid(
+                kind,
+                field(),
+                format!("{x} is outside the physical range ±{max} {unit}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuse joint readings `q` (rad) beyond `model`'s limits by more than `margin_deg`:
+/// measurement and point files are checked with this where they meet the model, before
+/// they become observations.
+pub fn check_joints_within_limits(model: &RobotModel, q: &[f64; 6], margin_deg: f64) -> Result<()> {
+    for (k, (j, &v)) in model.joints.iter().zip(q).enumerate() {
+        let deg = v.to_degrees();
+        let [lo, hi] = j.limits_deg;
+        if !(deg >= lo - margin_deg && deg <= hi + margin_deg) {
+            return Err(CoreError::JointOutsideLimits {
+                joint: k + 1,
+                value_deg: deg,
+                min_deg: lo,
+                max_deg: hi,
+                margin_deg,
+            });
+        }
+    }
+    Ok(())
+}
 
 /// One MDH row (joint i): `T = Rx(alpha) Tx(a) Ry(beta) Rz(theta) Tz(d)` with
 /// `theta = q + theta_offset + compliance·τ`; plus the link's mass data and limits.
@@ -109,13 +175,63 @@ pub struct RobotModel {
     pub identify: Option<Identify>,
 }
 
+/// A joint as the file gives it: like [`Joint`] but with a `limits_deg` list of any length,
+/// so that a wrong count is reported naming `joints[i].limits_deg`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointFile {
+    alpha_deg: f64,
+    a_mm: f64,
+    #[serde(default)]
+    beta_deg: f64,
+    #[serde(default)]
+    theta_offset_deg: f64,
+    d_mm: f64,
+    #[serde(default)]
+    compliance_deg_per_nm: f64,
+    limits_deg: Vec<f64>,
+    #[serde(default)]
+    mass_kg: f64,
+    #[serde(default)]
+    com_mm: [f64; 3],
+    #[serde(default)]
+    max_speed_deg_s: Option<f64>,
+}
+
+impl JointFile {
+    /// The joint, or an error naming `joints[i].limits_deg` (`i` 1-based, as messages say).
+    fn into_joint(self, i: usize) -> Result<Joint> {
+        let n = self.limits_deg.len();
+        let limits_deg: [f64; 2] = self.limits_deg.try_into().map_err(|_| {
+            CoreError::model_invalid(
+                ModelKind::Robot,
+                format!("joints[{i}].limits_deg"),
+                format!("exactly 2 values [min, max] are required, found {n}"),
+            )
+        })?;
+        Ok(Joint {
+            alpha_deg: self.alpha_deg,
+            a_mm: self.a_mm,
+            beta_deg: self.beta_deg,
+            theta_offset_deg: self.theta_offset_deg,
+            d_mm: self.d_mm,
+            compliance_deg_per_nm: self.compliance_deg_per_nm,
+            limits_deg,
+            mass_kg: self.mass_kg,
+            com_mm: self.com_mm,
+            max_speed_deg_s: self.max_speed_deg_s,
+        })
+    }
+}
+
 /// The on-disk shape: like [`RobotModel`] but with a joint list of any length, so that a
-/// wrong count is reported as such rather than as a serde length error.
+/// wrong count is reported as such rather than as a serde length error. `J` is
+/// [`JointFile`] when reading, [`Joint`] when writing.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RobotFile {
+struct RobotFile<J> {
     name: String,
-    joints: Vec<Joint>,
+    joints: Vec<J>,
     base: FrameSpec,
     tool: FrameSpec,
     #[serde(default)]
@@ -129,17 +245,24 @@ struct RobotFile {
 impl RobotModel {
     /// Parse and validate a robot model from TOML text.
     pub fn from_toml_str(text: &str) -> Result<RobotModel> {
-        let file: RobotFile = toml::from_str(text).map_err(|e| CoreError::ModelSyntax {
-            message: format!("robot model: {}", e.to_string().trim_end()),
-        })?;
-        let n = file.joints.len();
-        let joints: [Joint; 6] = file
-            .joints
-            .try_into()
-            .map_err(|_| CoreError::ModelInvalid {
-                field: "joints".into(),
-                reason: format!("exactly 6 [[joints]] tables are required, found {n}"),
+        let file: RobotFile<JointFile> =
+            toml::from_str(text).map_err(|e| CoreError::ModelSyntax {
+                message: format!("robot model: {}", e.to_string().trim_end()),
             })?;
+        let n = file.joints.len();
+        let joints = file
+            .joints
+            .into_iter()
+            .enumerate()
+            .map(|(k, j)| j.into_joint(k + 1))
+            .collect::<Result<Vec<Joint>>>()?;
+        let joints: [Joint; 6] = joints.try_into().map_err(|_| {
+            CoreError::model_invalid(
+                ModelKind::Robot,
+                "joints",
+                format!("exactly 6 [[joints]] tables are required, found {n}"),
+            )
+        })?;
         let mut model = RobotModel {
             name: file.name,
             joints,
@@ -174,89 +297,71 @@ impl RobotModel {
         toml::to_string(&file).unwrap_or_else(|e| format!("# serialisation failed: {e}\n"))
     }
 
-    /// Check every field; the error names the first bad one.
+    /// Check every field: finite, within its physical range (the `MAX_*` constants),
+    /// limits ordered, masses ≥ 0; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
-        fn bad(field: String, reason: impl Into<String>) -> CoreError {
-            CoreError::ModelInvalid {
-                field,
-                reason: reason.into(),
-            }
-        }
-        fn fin(field: impl Fn() -> String, v: &[f64]) -> Result<()> {
-            match v.iter().find(|x| !x.is_finite()) {
-                Some(x) => Err(bad(field(), format!("{x} is not a finite number"))),
-                None => Ok(()),
-            }
-        }
         for (i, j) in self.joints.iter().enumerate() {
-            let f = |name: &str| format!("joints[{}].{name}", i + 1);
-            fin(|| f("alpha_deg"), &[j.alpha_deg])?;
-            fin(|| f("a_mm"), &[j.a_mm])?;
-            fin(|| f("beta_deg"), &[j.beta_deg])?;
-            fin(|| f("theta_offset_deg"), &[j.theta_offset_deg])?;
-            fin(|| f("d_mm"), &[j.d_mm])?;
-            fin(|| f("compliance_deg_per_nm"), &[j.compliance_deg_per_nm])?;
-            fin(|| f("limits_deg"), &j.limits_deg)?;
-            fin(|| f("mass_kg"), &[j.mass_kg])?;
-            fin(|| f("com_mm"), &j.com_mm)?;
-            if j.limits_deg[0] >= j.limits_deg[1] {
-                return Err(bad(
-                    f("limits_deg"),
-                    format!(
-                        "limits out of order: min {} must be below max {}",
-                        j.limits_deg[0], j.limits_deg[1]
-                    ),
-                ));
-            }
-            if j.mass_kg < 0.0 {
-                return Err(bad(f("mass_kg"), format!("negative mass {}", j.mass_kg)));
-            }
-            if let Some(v) = j.max_speed_deg_s {
-                fin(|| f("max_speed_deg_s"), &[v])?;
-                if v <= 0.0 {
-                    return Err(bad(
-                        f("max_speed_deg_s"),
-                        format!("speed {v} must be positive"),
-                    ));
-                }
-            }
+            validate_joint(i + 1, j)?;
         }
         for (name, fr) in [("base", &self.base), ("tool", &self.tool)] {
-            fin(|| format!("{name}.xyz_mm"), &fr.xyz_mm)?;
-            fin(|| format!("{name}.zyx_deg"), &fr.zyx_deg)?;
+            let rk = ModelKind::Robot;
+            check_range(
+                rk,
+                || format!("{name}.xyz_mm"),
+                &fr.xyz_mm,
+                MAX_LENGTH_MM,
+                "mm",
+            )?;
+            check_range(
+                rk,
+                || format!("{name}.zyx_deg"),
+                &fr.zyx_deg,
+                MAX_ANGLE_DEG,
+                "°",
+            )?;
         }
-        fin(|| "payload.mass_kg".into(), &[self.payload.mass_kg])?;
-        fin(|| "payload.com_mm".into(), &self.payload.com_mm)?;
-        if self.payload.mass_kg < 0.0 {
-            return Err(bad(
-                "payload.mass_kg".into(),
-                format!("negative mass {}", self.payload.mass_kg),
-            ));
+        self.validate_payload_and_gravity()?;
+        if let Some(id) = &self.identify {
+            validate_identify(id)?;
+        }
+        Ok(())
+    }
+
+    fn validate_payload_and_gravity(&self) -> Result<()> {
+        let bad =
+            |field: &str, reason: String| CoreError::model_invalid(ModelKind::Robot, field, reason);
+        let m = self.payload.mass_kg;
+        check_range(
+            ModelKind::Robot,
+            || "payload.mass_kg".into(),
+            &[m],
+            MAX_MASS_KG,
+            "kg",
+        )?;
+        let com = &self.payload.com_mm;
+        check_range(
+            ModelKind::Robot,
+            || "payload.com_mm".into(),
+            com,
+            MAX_LENGTH_MM,
+            "mm",
+        )?;
+        if m < 0.0 {
+            return Err(bad("payload.mass_kg", format!("negative mass {m}")));
         }
         let up = self.gravity.world_up;
-        fin(|| "gravity.world_up".into(), &up)?;
+        check_range(
+            ModelKind::Robot,
+            || "gravity.world_up".into(),
+            &up,
+            MAX_UP_COMPONENT,
+            "",
+        )?;
         if (up[0] * up[0] + up[1] * up[1] + up[2] * up[2]).sqrt() < 1e-9 {
             return Err(bad(
-                "gravity.world_up".into(),
-                "the up vector must not be zero",
+                "gravity.world_up",
+                "the up vector must not be zero".into(),
             ));
-        }
-        if let Some(id) = &self.identify {
-            let mut seen = std::collections::BTreeSet::new();
-            for (k, name) in id.parameters.iter().enumerate() {
-                if ParamId::from_name(name).is_none() {
-                    return Err(bad(
-                        format!("identify.parameters[{k}]"),
-                        format!("unknown parameter `{name}`"),
-                    ));
-                }
-                if !seen.insert(name.as_str()) {
-                    return Err(bad(
-                        format!("identify.parameters[{k}]"),
-                        format!("`{name}` is listed twice"),
-                    ));
-                }
-            }
         }
         Ok(())
     }
@@ -283,4 +388,83 @@ impl RobotModel {
             [l[0].to_radians(), l[1].to_radians()]
         })
     }
+}
+
+/// Check one joint's fields (`i` 1-based, as messages name it).
+fn validate_joint(i: usize, j: &Joint) -> Result<()> {
+    let rk = ModelKind::Robot;
+    let f = |name: &'static str| move || format!("joints[{i}].{name}");
+    check_range(rk, f("alpha_deg"), &[j.alpha_deg], MAX_ANGLE_DEG, "°")?;
+    check_range(rk, f("a_mm"), &[j.a_mm], MAX_LENGTH_MM, "mm")?;
+    check_range(rk, f("beta_deg"), &[j.beta_deg], MAX_ANGLE_DEG, "°")?;
+    check_range(
+        rk,
+        f("theta_offset_deg"),
+        &[j.theta_offset_deg],
+        MAX_ANGLE_DEG,
+        "°",
+    )?;
+    check_range(rk, f("d_mm"), &[j.d_mm], MAX_LENGTH_MM, "mm")?;
+    let c = j.compliance_deg_per_nm;
+    check_range(
+        rk,
+        f("compliance_deg_per_nm"),
+        &[c],
+        MAX_COMPLIANCE_DEG_PER_NM,
+        "°/(N·m)",
+    )?;
+    check_range(rk, f("limits_deg"), &j.limits_deg, MAX_ANGLE_DEG, "°")?;
+    check_range(rk, f("mass_kg"), &[j.mass_kg], MAX_MASS_KG, "kg")?;
+    check_range(rk, f("com_mm"), &j.com_mm, MAX_LENGTH_MM, "mm")?;
+    if j.limits_deg[0] >= j.limits_deg[1] {
+        return Err(CoreError::model_invalid(
+            rk,
+            f("limits_deg")(),
+            format!(
+                "limits out of order: min {} must be below max {}",
+                j.limits_deg[0], j.limits_deg[1]
+            ),
+        ));
+    }
+    if j.mass_kg < 0.0 {
+        return Err(CoreError::model_invalid(
+            rk,
+            f("mass_kg")(),
+            format!("negative mass {}", j.mass_kg),
+        ));
+    }
+    if let Some(v) = j.max_speed_deg_s {
+        check_range(rk, f("max_speed_deg_s"), &[v], MAX_SPEED_DEG_S, "°/s")?;
+        if v <= 0.0 {
+            return Err(CoreError::model_invalid(
+                rk,
+                f("max_speed_deg_s")(),
+                format!("speed {v} must be positive"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Check the `[identify]` list: known names, none twice.
+fn validate_identify(id: &Identify) -> Result<()> {
+    let mut seen = std::collections::BTreeSet::new();
+    for (k, name) in id.parameters.iter().enumerate() {
+        let field = || format!("identify.parameters[{k}]");
+        if ParamId::from_name(name).is_none() {
+            return Err(CoreError::model_invalid(
+                ModelKind::Robot,
+                field(),
+                format!("unknown parameter `{name}`"),
+            ));
+        }
+        if !seen.insert(name.as_str()) {
+            return Err(CoreError::model_invalid(
+                ModelKind::Robot,
+                field(),
+                format!("`{name}` is listed twice"),
+            ));
+        }
+    }
+    Ok(())
 }

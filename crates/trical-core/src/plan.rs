@@ -165,6 +165,23 @@ fn inside(chain: &Chain, q: &Joints, margin: f64) -> bool {
         .all(|(v, l)| *v >= l[0] + margin && *v <= l[1] - margin)
 }
 
+/// The largest pool of probe orientations (over all balls) and the largest quota of poses
+/// per ball a plan takes: larger values are refused before anything is allocated.
+pub const MAX_POOL: usize = 1_000_000;
+
+/// Refuse counts that cannot be planned: zero, or beyond [`MAX_POOL`].
+fn check_counts(counts: &[(&str, usize)]) -> Result<()> {
+    for &(name, v) in counts {
+        if v == 0 || v > MAX_POOL {
+            return Err(CoreError::InvalidOption {
+                name: name.into(),
+                reason: format!("{v} is not a count from 1 to {MAX_POOL}"),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The pool of candidate probe poses of `model` (nominal) at every ball.
 pub fn generate_pool(
     model: &RobotModel,
@@ -174,6 +191,7 @@ pub fn generate_pool(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(Vec<Candidate>, Rejections)> {
     cell.validate()?;
+    check_counts(&[("pool_orientations", o.pool_orientations)])?;
     let chain = Chain::new(model);
     let mut rng = StdRng::seed_from_u64(o.detmax.seed ^ 0x9e37_79b9_7f4a_7c15);
     let mut ws = Workspace::new();
@@ -388,6 +406,7 @@ pub fn plan(
     o: &PlanOptions,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Plan> {
+    check_counts(&[("per_ball", o.per_ball)])?;
     let (cands, rejected) =
         generate_pool(model, artifact, cell, o, &mut |d, t| progress("pool", d, t))?;
     let params = model.identified_parameters();

@@ -142,6 +142,21 @@ fn check_magnitude(name: &str, v: f64) -> Result<()> {
     }
 }
 
+/// The most measurements one call simulates (a million: minutes of work, tens of MB):
+/// larger counts are refused before anything is allocated.
+pub const MAX_SIMULATED: usize = 1_000_000;
+
+/// Refuse a count of `total` measurements (`None`: it overflowed) above [`MAX_SIMULATED`].
+fn check_count(name: &str, total: Option<usize>) -> Result<()> {
+    match total {
+        Some(t) if t <= MAX_SIMULATED => Ok(()),
+        _ => Err(CoreError::InvalidOption {
+            name: name.into(),
+            reason: format!("at most {MAX_SIMULATED} measurements can be simulated at once"),
+        }),
+    }
+}
+
 /// How centred poses are drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseSpread {
@@ -202,6 +217,7 @@ pub fn ball_measurements(
     noise: &Noise,
     seed: u64,
 ) -> Result<Vec<BallMeasurement>> {
+    check_count("per_ball", per_ball.checked_mul(artifact.balls.len()))?;
     let chain = Chain::new(truth);
     let mut rng = StdRng::seed_from_u64(seed);
     let mut ws = Workspace::new();
@@ -271,6 +287,7 @@ pub fn tracker_points(
     noise: &Noise,
     seed: u64,
 ) -> Result<Vec<PointMeasurement>> {
+    check_count("n", Some(n))?;
     let chain = Chain::new(truth);
     check_magnitude("margin_deg", margin_deg)?;
     let margin = margin_deg.to_radians();

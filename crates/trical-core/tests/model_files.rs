@@ -177,3 +177,142 @@ fn a_model_without_optional_tables_loads_with_defaults() {
         [0.0, 0.0, 1.0]
     );
 }
+
+#[test]
+fn magnitudes_beyond_the_physical_range_are_refused_naming_the_field() {
+    let good = nominal_text();
+    // 1e300 in world_up overflowed the norm to ∞ and normalised to NaN.
+    expect_invalid(
+        &good.replacen(
+            "world_up = [0.0, 0.0, 1.0]",
+            "world_up = [0.0, 0.0, 1e300]",
+            1,
+        ),
+        "gravity.world_up",
+    );
+    expect_invalid(
+        &good.replacen(
+            "com_mm = [10.0, 0.0, 70.0]",
+            "com_mm = [1e308, 0.0, 70.0]",
+            1,
+        ),
+        "joints[1].com_mm",
+    );
+    expect_invalid(
+        &good.replacen(
+            "com_mm = [20.0, 0.0, -70.0]",
+            "com_mm = [20.0, 0.0, -1e308]",
+            1,
+        ),
+        "payload.com_mm",
+    );
+    expect_invalid(
+        &good.replacen("a_mm = 25.0", "a_mm = 1e6", 1),
+        "joints[2].a_mm",
+    );
+    expect_invalid(
+        &good.replacen("mass_kg = 6.0", "mass_kg = 1e9", 1),
+        "payload.mass_kg",
+    );
+    // Just inside the documented ranges: accepted.
+    let edge = good.replacen(
+        "com_mm = [10.0, 0.0, 70.0]",
+        &format!(
+            "com_mm = [{}, 0.0, 70.0]",
+            trical_core::model::MAX_LENGTH_MM
+        ),
+        1,
+    );
+    assert!(RobotModel::from_toml_str(&edge).is_ok());
+}
+
+#[test]
+fn limits_with_three_values_name_the_joint_field() {
+    let good = nominal_text();
+    let bad = good.replacen(
+        "limits_deg = [-190.0, 45.0]",
+        "limits_deg = [-190.0, 45.0, 10.0]",
+        1,
+    );
+    expect_invalid(&bad, "joints[2].limits_deg");
+    let msg = RobotModel::from_toml_str(&bad).unwrap_err().to_string();
+    assert!(msg.contains("found 3"), "{msg}");
+}
+
+#[test]
+fn invalid_values_name_the_file_kind() {
+    let good = nominal_text();
+    let e = RobotModel::from_toml_str(&good.replacen("a_mm = 25.0", "a_mm = nan", 1))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("robot model: `joints[2].a_mm`"), "{e}");
+    let art = std::fs::read_to_string(common::data("artifacts/thesis-4ball.toml")).unwrap();
+    let e = trical_core::Artifact::from_toml_str(&art.replacen(
+        "xyz_mm = [-79.539, -330.141, 17.531]",
+        "xyz_mm = [1e308, -330.141, 17.531]",
+        1,
+    ))
+    .unwrap_err();
+    assert!(
+        matches!(&e, CoreError::ModelInvalid { kind: trical_core::error::ModelKind::Artifact, field, .. } if field == "artifact.balls[0].xyz_mm"),
+        "{e:?}"
+    );
+    assert!(e.to_string().starts_with("artifact: "), "{e}");
+    let coll = trical_core::collision::CollisionModel {
+        table_z_mm: 1e308,
+        clearance_mm: 5.0,
+        boxes: vec![],
+        capsules: vec![],
+    };
+    let e = coll.validate().unwrap_err().to_string();
+    assert!(
+        e.starts_with("collision model: `collision.table_z_mm`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn joints_beyond_the_limits_by_more_than_the_margin_are_refused() {
+    use trical_core::model::{JOINT_LIMIT_MARGIN_DEG, check_joints_within_limits};
+    let m = common::nominal();
+    let mut q = [0.0, -90f64.to_radians(), 90f64.to_radians(), 0.0, 0.0, 0.0];
+    assert!(check_joints_within_limits(&m, &q, JOINT_LIMIT_MARGIN_DEG).is_ok());
+    q[0] = 5000f64.to_radians();
+    match check_joints_within_limits(&m, &q, JOINT_LIMIT_MARGIN_DEG) {
+        Err(CoreError::JointOutsideLimits { joint: 1, .. }) => {}
+        other => panic!("expected q1 outside the limits, got {other:?}"),
+    }
+    // Joint 3's upper limit (156° in the file) plus just under / over the margin.
+    let hi = m.joints[2].limits_deg[1];
+    q[0] = 0.0;
+    q[2] = (hi + JOINT_LIMIT_MARGIN_DEG - 0.01).to_radians();
+    assert!(check_joints_within_limits(&m, &q, JOINT_LIMIT_MARGIN_DEG).is_ok());
+    q[2] = (hi + JOINT_LIMIT_MARGIN_DEG + 0.01).to_radians();
+    assert!(matches!(
+        check_joints_within_limits(&m, &q, JOINT_LIMIT_MARGIN_DEG),
+        Err(CoreError::JointOutsideLimits { joint: 3, .. })
+    ));
+}
+
+#[test]
+fn simulated_counts_beyond_the_maximum_are_refused_before_allocating() {
+    use trical_core::sim::{self, MAX_SIMULATED, Noise, PoseSpread};
+    let m = common::nominal();
+    let art = trical_core::Artifact::from_toml_str(
+        &std::fs::read_to_string(common::data("artifacts/thesis-4ball.toml")).unwrap(),
+    )
+    .unwrap();
+    for per_ball in [100_000_000, usize::MAX] {
+        let e = sim::ball_measurements(&m, &art, per_ball, &PoseSpread::default(), &Noise::NONE, 0)
+            .unwrap_err();
+        assert!(
+            matches!(e, CoreError::InvalidOption { ref name, .. } if name == "per_ball"),
+            "{e:?}"
+        );
+    }
+    let e = sim::tracker_points(&m, MAX_SIMULATED + 1, 10.0, &Noise::NONE, 0).unwrap_err();
+    assert!(
+        matches!(e, CoreError::InvalidOption { ref name, .. } if name == "n"),
+        "{e:?}"
+    );
+}

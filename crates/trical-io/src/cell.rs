@@ -99,10 +99,11 @@ impl Cell {
         })?;
         cell.collision.validate().map_err(invalid)?;
         let bad = |field: &str, reason: String| {
-            invalid(trical_core::CoreError::ModelInvalid {
-                field: field.into(),
+            invalid(trical_core::CoreError::model_invalid(
+                trical_core::error::ModelKind::Cell,
+                field,
                 reason,
-            })
+            ))
         };
         if cell.probe.ports.len() != 3 || cell.probe.axes.len() != 3 {
             return Err(bad(

@@ -35,6 +35,18 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+    /// A value in one column of a CSV row is malformed or outside its range.
+    #[error("{path}: line {line}: {message}")]
+    CsvField {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number (header and comments counted).
+        line: usize,
+        /// The column's header name, e.g. `q1`.
+        field: String,
+        /// What is wrong (names the column too).
+        message: String,
+    },
     /// The content is invalid.
     #[error("{path}: {problem}")]
     Invalid {

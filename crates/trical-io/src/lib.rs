@@ -7,6 +7,7 @@
 pub mod campaign;
 pub mod cell;
 pub mod centering;
+pub mod csv_table;
 pub mod devices;
 pub mod files;
 pub mod krl_file;

@@ -8,146 +8,258 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use trical_core::{BallMeasurement, PointMeasurement};
+use trical_core::model::{MAX_ANGLE_DEG, MAX_LENGTH_MM, MAX_MASS_KG};
+use trical_core::{BallMeasurement, PointMeasurement, RobotModel};
 
+use crate::csv_table::{Column, CsvError, CsvRow, CsvTable};
 use crate::files::{IoError, read_text, write_atomic};
 
-/// A parsed table: header names and (line number, fields) rows.
-struct Table<'a> {
-    header_line: usize,
-    header: Vec<&'a str>,
-    rows: Vec<(usize, Vec<&'a str>)>,
+/// The joint columns of every measurement, joint-set and target CSV.
+pub const JOINT_COLUMNS: [&str; 6] = ["q1", "q2", "q3", "q4", "q5", "q6"];
+
+/// A CSV problem of `path` as an [`IoError`]: a column's problem keeps its column.
+pub fn csv_io_error(path: &Path, e: CsvError) -> IoError {
+    match e.field {
+        Some(field) => IoError::CsvField {
+            path: path.to_path_buf(),
+            line: e.line,
+            field,
+            message: e.message,
+        },
+        None => IoError::Csv {
+            path: path.to_path_buf(),
+            line: e.line,
+            message: e.message,
+        },
+    }
 }
 
-fn table(text: &str) -> Result<Table<'_>, (usize, String)> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((header_line, header)) = lines.next() else {
-        return Err((1, "empty file: a header line is required".into()));
+/// The six joints of a row, degrees, each within ±[`MAX_ANGLE_DEG`].
+fn joints_deg(row: &CsvRow, cols: &[Column<'_>; 6]) -> Result<[f64; 6], CsvError> {
+    row.bounded_all(cols, MAX_ANGLE_DEG, "°")
+}
+
+/// A length of a row, mm, within ±[`MAX_LENGTH_MM`].
+fn lengths<const N: usize>(row: &CsvRow, cols: &[Column<'_>; N]) -> Result<[f64; N], CsvError> {
+    row.bounded_all(cols, MAX_LENGTH_MM, "mm")
+}
+
+fn ball_row_of(
+    row: &CsvRow,
+    ball: Column<'_>,
+    q: &[Column<'_>; 6],
+    r: &[Column<'_>; 3],
+    payload: Option<Column<'_>>,
+) -> Result<BallMeasurement, CsvError> {
+    let id = row.text(ball)?;
+    let id: u32 = id.parse().map_err(|_| {
+        CsvError::field(
+            row.line,
+            "ball",
+            format!("`ball` = `{id}` is not a ball id (a whole number)"),
+        )
+    })?;
+    let payload_kg = match payload {
+        Some(c) if row.optional_text(c).is_some() => {
+            let m = row.bounded(c, MAX_MASS_KG, "kg")?;
+            if m < 0.0 {
+                return Err(CsvError::field(
+                    row.line,
+                    "payload_kg",
+                    format!("`payload_kg` = {m} is negative"),
+                ));
+            }
+            Some(m)
+        }
+        _ => None,
     };
-    Ok(Table {
-        header_line,
-        header: header.split(',').map(str::trim).collect(),
-        rows: lines
-            .map(|(n, l)| (n, l.split(',').map(str::trim).collect()))
-            .collect(),
+    Ok(BallMeasurement {
+        ball: id,
+        q: joints_deg(row, q)?.map(f64::to_radians),
+        r: lengths(row, r)?,
+        payload_kg,
     })
 }
 
-impl Table<'_> {
-    fn col(&self, name: &str) -> Result<usize, (usize, String)> {
-        self.header.iter().position(|h| *h == name).ok_or_else(|| {
-            (
-                self.header_line,
-                format!(
-                    "header has no column `{name}` (found: {})",
-                    self.header.join(",")
-                ),
-            )
-        })
-    }
-}
-
-fn number(fields: &[&str], col: usize, name: &str, line: usize) -> Result<f64, (usize, String)> {
-    let f = fields
-        .get(col)
-        .ok_or_else(|| (line, format!("missing column `{name}`")))?;
-    let v: f64 = f
-        .parse()
-        .map_err(|_| (line, format!("`{name}` = `{f}` is not a number")))?;
-    if !v.is_finite() {
-        return Err((line, format!("`{name}` = `{f}` is not finite")));
-    }
-    Ok(v)
-}
-
-fn joints(t: &Table<'_>, fields: &[&str], line: usize) -> Result<[f64; 6], (usize, String)> {
-    let mut q = [0.0; 6];
-    for (k, v) in q.iter_mut().enumerate() {
-        let name = format!("q{}", k + 1);
-        *v = number(fields, t.col(&name)?, &name, line)?.to_radians();
-    }
-    Ok(q)
-}
-
-fn csv_err(path: &Path) -> impl Fn((usize, String)) -> IoError + '_ {
-    move |(line, message)| IoError::Csv {
-        path: path.to_path_buf(),
-        line,
-        message,
-    }
+/// Parse ball measurements from CSV text, each with its line in the file.
+pub fn parse_ball_rows(text: &str) -> Result<Vec<(usize, BallMeasurement)>, CsvError> {
+    let t = CsvTable::parse(text)?;
+    let ball = t.column("ball")?;
+    let q = t.columns(JOINT_COLUMNS)?;
+    let r = t.columns(["rx", "ry", "rz"])?;
+    let payload = t.optional_column("payload_kg");
+    t.rows()
+        .iter()
+        .map(|row| Ok((row.line, ball_row_of(row, ball, &q, &r, payload)?)))
+        .collect()
 }
 
 /// Parse ball measurements from CSV text; errors carry the line number.
 pub fn parse_ball_csv(text: &str) -> Result<Vec<BallMeasurement>, (usize, String)> {
-    let t = table(text)?;
-    let ball = t.col("ball")?;
-    let (rx, ry, rz) = (t.col("rx")?, t.col("ry")?, t.col("rz")?);
-    let payload = t.col("payload_kg").ok();
-    t.rows
+    parse_ball_rows(text)
+        .map(|rows| rows.into_iter().map(|(_, m)| m).collect())
+        .map_err(Into::into)
+}
+
+/// Parse point measurements from CSV text, each with its line in the file.
+pub fn parse_point_rows(text: &str) -> Result<Vec<(usize, PointMeasurement)>, CsvError> {
+    let t = CsvTable::parse(text)?;
+    let q = t.columns(JOINT_COLUMNS)?;
+    let xyz = t.columns(["x", "y", "z"])?;
+    t.rows()
         .iter()
-        .map(|(line, f)| {
-            let id = f.get(ball).copied().unwrap_or("");
-            let id: u32 = id.parse().map_err(|_| {
-                (
-                    *line,
-                    format!("`ball` = `{id}` is not a ball id (a whole number)"),
-                )
-            })?;
-            let payload_kg = match payload {
-                Some(c) if f.get(c).is_some_and(|s| !s.is_empty()) => {
-                    let m = number(f, c, "payload_kg", *line)?;
-                    if m < 0.0 {
-                        return Err((*line, format!("`payload_kg` = {m} is negative")));
-                    }
-                    Some(m)
-                }
-                _ => None,
-            };
-            Ok(BallMeasurement {
-                ball: id,
-                q: joints(&t, f, *line)?,
-                r: [
-                    number(f, rx, "rx", *line)?,
-                    number(f, ry, "ry", *line)?,
-                    number(f, rz, "rz", *line)?,
-                ],
-                payload_kg,
-            })
+        .map(|row| {
+            Ok((
+                row.line,
+                PointMeasurement {
+                    q: joints_deg(row, &q)?.map(f64::to_radians),
+                    xyz: lengths(row, &xyz)?,
+                },
+            ))
         })
         .collect()
 }
 
 /// Parse point measurements from CSV text; errors carry the line number.
 pub fn parse_point_csv(text: &str) -> Result<Vec<PointMeasurement>, (usize, String)> {
-    let t = table(text)?;
-    let (x, y, z) = (t.col("x")?, t.col("y")?, t.col("z")?);
-    t.rows
+    parse_point_rows(text)
+        .map(|rows| rows.into_iter().map(|(_, m)| m).collect())
+        .map_err(Into::into)
+}
+
+/// Read a ball measurement CSV.
+pub fn read_ball_csv(path: &Path) -> Result<Vec<BallMeasurement>, IoError> {
+    Ok(read_ball_rows(path)?.into_iter().map(|(_, m)| m).collect())
+}
+
+/// Read a ball measurement CSV, each row with its line in the file.
+pub fn read_ball_rows(path: &Path) -> Result<Vec<(usize, BallMeasurement)>, IoError> {
+    parse_ball_rows(&read_text(path)?).map_err(|e| csv_io_error(path, e))
+}
+
+/// Read a point measurement CSV.
+pub fn read_point_csv(path: &Path) -> Result<Vec<PointMeasurement>, IoError> {
+    Ok(read_point_rows(path)?.into_iter().map(|(_, m)| m).collect())
+}
+
+/// Read a point measurement CSV, each row with its line in the file.
+pub fn read_point_rows(path: &Path) -> Result<Vec<(usize, PointMeasurement)>, IoError> {
+    parse_point_rows(&read_text(path)?).map_err(|e| csv_io_error(path, e))
+}
+
+/// Refuse rows whose joints lie beyond `model`'s limits by more than
+/// [`trical_core::model::JOINT_LIMIT_MARGIN_DEG`]: a reading no arm of this model can
+/// produce (a corrupted file, the wrong robot). The error names the file, the line and
+/// the joint column. `rows` are (line, joints in rad), as the `read_*_rows` readers give.
+pub fn check_rows_within_limits(
+    path: &Path,
+    model: &RobotModel,
+    rows: impl IntoIterator<Item = (usize, [f64; 6])>,
+) -> Result<(), IoError> {
+    for (line, q) in rows {
+        if let Err(e) = trical_core::model::check_joints_within_limits(
+            model,
+            &q,
+            trical_core::model::JOINT_LIMIT_MARGIN_DEG,
+        ) {
+            let k = match &e {
+                trical_core::CoreError::JointOutsideLimits { joint, .. } => *joint,
+                _ => 1,
+            };
+            return Err(IoError::CsvField {
+                path: path.to_path_buf(),
+                line,
+                field: format!("q{k}"),
+                message: e.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Read a ball measurement CSV for `model`: as [`read_ball_csv`], and every row's joints
+/// within the model's limits (see [`check_rows_within_limits`]).
+pub fn read_ball_csv_for(path: &Path, model: &RobotModel) -> Result<Vec<BallMeasurement>, IoError> {
+    let rows = read_ball_rows(path)?;
+    check_rows_within_limits(path, model, rows.iter().map(|(l, m)| (*l, m.q)))?;
+    Ok(rows.into_iter().map(|(_, m)| m).collect())
+}
+
+/// Read a point measurement CSV for `model`: as [`read_point_csv`], and every row's joints
+/// within the model's limits (see [`check_rows_within_limits`]).
+pub fn read_point_csv_for(
+    path: &Path,
+    model: &RobotModel,
+) -> Result<Vec<PointMeasurement>, IoError> {
+    let rows = read_point_rows(path)?;
+    check_rows_within_limits(path, model, rows.iter().map(|(l, m)| (*l, m.q)))?;
+    Ok(rows.into_iter().map(|(_, m)| m).collect())
+}
+
+/// Parse joint sets (`q1..q6` columns, degrees; other columns ignored): the input of
+/// forward kinematics on a file. Joints are returned in degrees, as read.
+pub fn parse_joints_csv(text: &str) -> Result<Vec<[f64; 6]>, CsvError> {
+    let t = CsvTable::parse(text)?;
+    let q = t.columns(JOINT_COLUMNS)?;
+    t.rows().iter().map(|row| joints_deg(row, &q)).collect()
+}
+
+/// Read a joint-set CSV (see [`parse_joints_csv`]).
+pub fn read_joints_csv(path: &Path) -> Result<Vec<[f64; 6]>, IoError> {
+    parse_joints_csv(&read_text(path)?).map_err(|e| csv_io_error(path, e))
+}
+
+/// One compensation target of a targets CSV: a TCP pose in the world frame and, if the
+/// file gives them, reference joints that choose the IK branch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetRow {
+    /// The row's line in the file.
+    pub line: usize,
+    /// `x, y, z` (mm) and `alpha, beta, gamma` (ZYX, degrees).
+    pub pose: [f64; 6],
+    /// `q1..q6`, degrees, when the file has those columns.
+    pub q_deg: Option<[f64; 6]>,
+}
+
+/// The pose columns of a targets CSV.
+pub const TARGET_POSE_COLUMNS: [&str; 6] = ["x", "y", "z", "alpha", "beta", "gamma"];
+
+/// Parse a compensation targets CSV: `x,y,z,alpha,beta,gamma` and optionally all of
+/// `q1..q6` (a branch reference); other columns are ignored.
+pub fn parse_target_csv(text: &str) -> Result<Vec<TargetRow>, CsvError> {
+    let t = CsvTable::parse(text)?;
+    let [x, y, z, a, b, g] = t.columns(TARGET_POSE_COLUMNS)?;
+    let present = JOINT_COLUMNS
         .iter()
-        .map(|(line, f)| {
-            Ok(PointMeasurement {
-                q: joints(&t, f, *line)?,
-                xyz: [
-                    number(f, x, "x", *line)?,
-                    number(f, y, "y", *line)?,
-                    number(f, z, "z", *line)?,
-                ],
+        .filter(|n| t.optional_column(n).is_some())
+        .count();
+    let q = match present {
+        0 => None,
+        6 => Some(t.columns(JOINT_COLUMNS)?),
+        _ => {
+            return Err(CsvError::line(
+                t.header_line(),
+                format!("give all of q1..q6 or none (the header has {present} of them)"),
+            ));
+        }
+    };
+    t.rows()
+        .iter()
+        .map(|row| {
+            let [px, py, pz] = lengths(row, &[x, y, z])?;
+            let [pa, pb, pg] = row.bounded_all(&[a, b, g], MAX_ANGLE_DEG, "°")?;
+            Ok(TargetRow {
+                line: row.line,
+                pose: [px, py, pz, pa, pb, pg],
+                q_deg: q.as_ref().map(|q| joints_deg(row, q)).transpose()?,
             })
         })
         .collect()
 }
 
-/// Read a ball measurement CSV.
-pub fn read_ball_csv(path: &Path) -> Result<Vec<BallMeasurement>, IoError> {
-    parse_ball_csv(&read_text(path)?).map_err(csv_err(path))
-}
-
-/// Read a point measurement CSV.
-pub fn read_point_csv(path: &Path) -> Result<Vec<PointMeasurement>, IoError> {
-    parse_point_csv(&read_text(path)?).map_err(csv_err(path))
+/// Read a compensation targets CSV (see [`parse_target_csv`]).
+pub fn read_target_csv(path: &Path) -> Result<Vec<TargetRow>, IoError> {
+    parse_target_csv(&read_text(path)?).map_err(|e| csv_io_error(path, e))
 }
 
 /// A nest (a tracker target holder) measured in the world frame and in the tracker's
@@ -170,21 +282,19 @@ pub const NEST_COLUMNS: [&str; 6] = [
     "z_tracker",
 ];
 
-/// Parse a nests CSV (columns by name, `#` comments); errors carry the line number.
+/// Parse a nests CSV (columns by name, `#` comments), each coordinate within
+/// ±[`MAX_LENGTH_MM`]; errors carry the line number.
 pub fn parse_nest_csv(text: &str) -> Result<Vec<Nest>, (usize, String)> {
-    let t = table(text)?;
-    let cols = NEST_COLUMNS.map(|name| t.col(name));
-    let mut idx = [0usize; 6];
-    for (k, c) in cols.into_iter().enumerate() {
-        idx[k] = c?;
-    }
-    t.rows
+    parse_nest_rows(text).map_err(Into::into)
+}
+
+fn parse_nest_rows(text: &str) -> Result<Vec<Nest>, CsvError> {
+    let t = CsvTable::parse(text)?;
+    let cols = t.columns(NEST_COLUMNS)?;
+    t.rows()
         .iter()
-        .map(|(line, f)| {
-            let mut v = [0.0; 6];
-            for k in 0..6 {
-                v[k] = number(f, idx[k], NEST_COLUMNS[k], *line)?;
-            }
+        .map(|row| {
+            let v = lengths(row, &cols)?;
             Ok(Nest {
                 world: [v[0], v[1], v[2]],
                 tracker: [v[3], v[4], v[5]],
@@ -195,7 +305,7 @@ pub fn parse_nest_csv(text: &str) -> Result<Vec<Nest>, (usize, String)> {
 
 /// Read a nests CSV.
 pub fn read_nest_csv(path: &Path) -> Result<Vec<Nest>, IoError> {
-    parse_nest_csv(&read_text(path)?).map_err(csv_err(path))
+    parse_nest_rows(&read_text(path)?).map_err(|e| csv_io_error(path, e))
 }
 
 /// The header of a ball measurement CSV.
@@ -346,4 +456,103 @@ mod tests {
             "{e}"
         );
     }
+
+    #[test]
+    fn excel_exports_read_like_plain_files() {
+        let plain = "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n1,10,20,30,40,50,60,0.1,0.2,0.3\n";
+        let excel = "\u{feff}ball,q1,q2,q3,q4,q5,q6,rx,ry,rz,notes\r\n\
+                     \"1\",\"10\",20,30,40,50,60,0.1,0.2,0.3,\"moved, then centred\"\r\n";
+        assert_eq!(
+            parse_ball_csv(excel).unwrap(),
+            parse_ball_csv(plain).unwrap()
+        );
+        let pts = "\u{feff}q1,q2,q3,q4,q5,q6,x,y,z,notes\r\n0,0,0,0,0,0,1,2,3,\"a, b\"\r\n";
+        assert_eq!(parse_point_csv(pts).unwrap()[0].xyz, [1.0, 2.0, 3.0]);
+        let q =
+            parse_joints_csv("\u{feff}q1,q2,q3,q4,q5,q6,notes\r\n\"1\",2,3,4,5,6,x\r\n").unwrap();
+        assert_eq!(q, vec![[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]]);
+    }
+
+    #[test]
+    fn magnitudes_beyond_the_physical_range_name_line_and_field() {
+        let e =
+            parse_point_rows("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,2,3\n0,0,0,0,0,0,1e308,2,3\n")
+                .unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (3, Some("x")));
+        let e = parse_ball_rows("ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n1,0,1e6,0,0,0,0,0,0,0\n")
+            .unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (2, Some("q2")));
+        let e = parse_joints_csv("q1,q2,q3,q4,q5,q6\n0,0,0,0,0,1e300\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (2, Some("q6")));
+    }
+
+    #[test]
+    fn targets_csv_reads_poses_and_optional_references() {
+        let t = parse_target_csv(
+            "\u{feff}x,y,z,alpha,beta,gamma,notes\r\n# c\r\n1,2,3,4,5,6,\"n, 1\"\r\n",
+        )
+        .unwrap();
+        assert_eq!(t.len(), 1);
+        assert_eq!(
+            (t[0].line, t[0].pose, t[0].q_deg),
+            (3, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], None)
+        );
+        let t = parse_target_csv(
+            "x,y,z,alpha,beta,gamma,q1,q2,q3,q4,q5,q6\n1,2,3,4,5,6,7,8,9,10,11,12\n",
+        )
+        .unwrap();
+        assert_eq!(t[0].q_deg, Some([7.0, 8.0, 9.0, 10.0, 11.0, 12.0]));
+        let e = parse_target_csv("x,y,z,alpha,beta,gamma,q1\n1,2,3,4,5,6,7\n").unwrap_err();
+        assert_eq!(e.line, 1);
+        assert!(e.message.contains("q1..q6"), "{e}");
+        let e = parse_target_csv("x,y,z,alpha,beta,gamma\n1,2,3,4,5,6\n1,2,x,4,5,6\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (3, Some("z")));
+    }
+
+    #[test]
+    fn joints_beyond_the_model_limits_are_refused_with_line_and_joint() {
+        let model =
+            RobotModel::from_toml_str(include_str!("../../../data/robots/kr6-r700-sixx.toml"))
+                .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.csv");
+        std::fs::write(
+            &p,
+            "ball,q1,q2,q3,q4,q5,q6,rx,ry,rz\n1,0,-90,90,0,0,0,0,0,0\n1,3000,-90,90,0,0,0,0,0,0\n",
+        )
+        .unwrap();
+        // q1 = 5000° on line 3: the joint column and the line are named.
+        let e = read_ball_csv_for(&p, &model).unwrap_err();
+        match &e {
+            IoError::CsvField { line, field, .. } => assert_eq!((*line, field.as_str()), (3, "q1")),
+            other => panic!("expected CsvField, got {other:?}"),
+        }
+        let msg = e.to_string();
+        assert!(
+            msg.contains("m.csv") && msg.contains("line 3") && msg.contains("q1"),
+            "{msg}"
+        );
+        // Within the documented margin beyond a limit: accepted.
+        let lim = model.joints[0].limits_deg[1];
+        std::fs::write(
+            &p,
+            format!(
+                "q1,q2,q3,q4,q5,q6,x,y,z\n{},-90,90,0,0,0,1,2,3\n",
+                lim + 0.9 * MARGIN
+            ),
+        )
+        .unwrap();
+        assert_eq!(read_point_csv_for(&p, &model).unwrap().len(), 1);
+        std::fs::write(
+            &p,
+            format!(
+                "q1,q2,q3,q4,q5,q6,x,y,z\n{},-90,90,0,0,0,1,2,3\n",
+                lim + 1.1 * MARGIN
+            ),
+        )
+        .unwrap();
+        assert!(read_point_csv_for(&p, &model).is_err());
+    }
+
+    const MARGIN: f64 = trical_core::model::JOINT_LIMIT_MARGIN_DEG;
 }

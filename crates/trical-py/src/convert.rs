@@ -2,8 +2,8 @@
 //! core's joint vectors (radians) and frames, and back.
 
 use numpy::ndarray::{Array1, Array2, ArrayViewD, Ix2};
-use pyo3::PyResult;
 use pyo3::exceptions::PyValueError;
+use pyo3::{PyErr, PyResult};
 use trical_core::{Config, Elbow, Frame, Joints, Shoulder, Wrist};
 
 /// Tolerance on ‖RᵀR − I‖ (largest entry) and on the last row of a pose matrix.
@@ -213,4 +213,64 @@ pub fn vector_of(a: &ArrayViewD<'_, f64>, what: &str, desc: &str) -> PyResult<Ve
 pub fn joint_rows_to_deg<'a>(qs: impl ExactSizeIterator<Item = &'a Joints>) -> Array2<f64> {
     let rows: Vec<[f64; 6]> = qs.map(|q| q.map(f64::to_degrees)).collect();
     Array2::from(rows)
+}
+
+/// A whole number ≥ 0 from Python that fits the Rust integer `T` (a count such as
+/// `per_ball`, a seed): an int too large for it (`10**30`) or negative is a `ValueError`
+/// naming the bound, not pyo3's `OverflowError`. Counts too large to simulate or plan
+/// are refused by core, before anything is allocated.
+#[derive(Debug, Clone, Copy)]
+pub struct Whole<T>(pub T);
+
+impl<'a, 'py, T> pyo3::FromPyObject<'a, 'py> for Whole<T>
+where
+    T: for<'b> pyo3::FromPyObject<'b, 'py> + std::fmt::Display + num_bound::Max,
+{
+    type Error = PyErr;
+
+    fn extract(obj: pyo3::Borrowed<'a, 'py, pyo3::PyAny>) -> PyResult<Self> {
+        let py = obj.py();
+        match obj.extract::<T>() {
+            Ok(v) => Ok(Whole(v)),
+            Err(e) => {
+                let e: PyErr = e.into();
+                if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(py) {
+                    Err(PyValueError::new_err(format!(
+                        "{} is not a whole number from 0 to {}",
+                        &*obj,
+                        T::MAX_VALUE
+                    )))
+                } else {
+                    Err(e)
+                }
+            }
+        }
+    }
+}
+
+/// `#[pyo3(from_py_with = whole_usize)]`: a count as [`Whole`] (ValueError beyond usize).
+pub fn whole_usize(obj: &pyo3::Bound<'_, pyo3::PyAny>) -> PyResult<usize> {
+    use pyo3::types::PyAnyMethods;
+    obj.extract::<Whole<usize>>().map(|w| w.0)
+}
+
+/// `#[pyo3(from_py_with = whole_u64)]`: a seed as [`Whole`] (ValueError beyond u64).
+pub fn whole_u64(obj: &pyo3::Bound<'_, pyo3::PyAny>) -> PyResult<u64> {
+    use pyo3::types::PyAnyMethods;
+    obj.extract::<Whole<u64>>().map(|w| w.0)
+}
+
+/// The largest value of the integer types [`Whole`] takes.
+pub mod num_bound {
+    /// An integer type's largest value, for messages.
+    pub trait Max {
+        /// The largest value.
+        const MAX_VALUE: Self;
+    }
+    impl Max for usize {
+        const MAX_VALUE: usize = usize::MAX;
+    }
+    impl Max for u64 {
+        const MAX_VALUE: u64 = u64::MAX;
+    }
 }

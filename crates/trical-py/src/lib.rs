@@ -27,7 +27,7 @@ use pyo3::prelude::*;
 pub use artifact::Artifact;
 pub use errors::{
     DeviceError, IdentificationError, KinematicsError, MeasurementError, ModelError, PlanningError,
-    TricalError, TricalIOError,
+    TricalError,
 };
 pub use identify::{IdentifyResult, identify_py};
 pub use measurements::{Measurements, Points};
@@ -88,7 +88,7 @@ fn _trical(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("KinematicsError", py.get_type::<KinematicsError>())?;
     m.add("MeasurementError", py.get_type::<MeasurementError>())?;
     m.add("IdentificationError", py.get_type::<IdentificationError>())?;
-    m.add("TricalIOError", py.get_type::<TricalIOError>())?;
+    errors::register(m)?;
     m.add("PlanningError", py.get_type::<PlanningError>())?;
     m.add("DeviceError", py.get_type::<DeviceError>())?;
     Ok(())

@@ -12,13 +12,10 @@ use trical_core::{BallMeasurement, PointMeasurement};
 use trical_io::measurements as csv;
 
 use crate::convert::{joint_rows_from_deg, joint_rows_to_deg, rows_of, vector_of};
-use crate::errors::{MeasurementError, io_err};
+use crate::errors::io_err;
 use crate::robot::ArrayIn;
 
-/// A CSV text parse error (line, message) as a MeasurementError.
-fn text_err((line, message): (usize, String)) -> PyErr {
-    MeasurementError::new_err(format!("line {line}: {message}"))
-}
+use crate::errors::csv_text_err;
 
 fn check_len(what: &str, got: usize, n: usize) -> PyResult<()> {
     if got == n {
@@ -67,9 +64,9 @@ impl Measurements {
     /// Parse ball measurements from CSV text. Raises MeasurementError naming the line.
     #[staticmethod]
     fn from_csv_str(text: &str) -> PyResult<Measurements> {
-        csv::parse_ball_csv(text)
-            .map(Measurements::new)
-            .map_err(text_err)
+        csv::parse_ball_rows(text)
+            .map(|rows| Measurements::new(rows.into_iter().map(|(_, m)| m).collect()))
+            .map_err(csv_text_err)
     }
 
     /// Ball measurements from arrays.
@@ -242,9 +239,10 @@ impl Points {
     /// Parse point measurements from CSV text. Raises MeasurementError naming the line.
     #[staticmethod]
     fn from_csv_str(text: &str) -> PyResult<Points> {
-        csv::parse_point_csv(text)
+        csv::parse_point_rows(text)
+            .map(|rows| rows.into_iter().map(|(_, m)| m).collect())
             .map(Points::new)
-            .map_err(text_err)
+            .map_err(csv_text_err)
     }
 
     /// Point measurements from arrays: `q_deg` (N, 6) joint readings in degrees, `xyz_mm`

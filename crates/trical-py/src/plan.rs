@@ -12,7 +12,7 @@ use trical_core::plan::{PlanOptions, plan};
 use trical_io::plan_file::PlanFile;
 
 use crate::artifact::Artifact;
-use crate::errors::{core_err, io_err};
+use crate::errors::io_err;
 use crate::observability::observability_dict;
 use crate::robot::Robot;
 
@@ -314,10 +314,10 @@ pub fn plan_py(
     robot: &Bound<'_, Robot>,
     artifact: &Bound<'_, Artifact>,
     cell: &Bound<'_, PyAny>,
-    per_ball: usize,
-    pool: usize,
-    seed: u64,
-    starts: usize,
+    #[pyo3(from_py_with = crate::convert::whole_usize)] per_ball: usize,
+    #[pyo3(from_py_with = crate::convert::whole_usize)] pool: usize,
+    #[pyo3(from_py_with = crate::convert::whole_u64)] seed: u64,
+    #[pyo3(from_py_with = crate::convert::whole_usize)] starts: usize,
     clearance_mm: f64,
 ) -> PyResult<Plan> {
     let collision = cell_file_of(cell)?.collision;
@@ -345,6 +345,6 @@ pub fn plan_py(
             plan(model, art, &collision, &opts, &mut |_, _, _| {})
                 .map(|p| PlanFile::new(&model.name, &p))
         })
-        .map_err(core_err)?;
+        .map_err(crate::errors::arg_err)?;
     Ok(Plan { file })
 }

@@ -79,7 +79,7 @@ fn noise_of(noise: Option<&Bound<'_, PyDict>>, noise_free: bool) -> PyResult<Noi
 #[pyo3(signature = (nominal, seed, *, parameters=None, magnitudes=None))]
 pub fn simulate_true_robot(
     nominal: &Bound<'_, Robot>,
-    seed: u64,
+    #[pyo3(from_py_with = crate::convert::whole_u64)] seed: u64,
     parameters: Option<&Bound<'_, PyAny>>,
     magnitudes: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Robot> {
@@ -121,8 +121,8 @@ pub fn simulate_ball_measurements(
     py: Python<'_>,
     truth: &Bound<'_, Robot>,
     artifact: &Bound<'_, Artifact>,
-    per_ball: usize,
-    seed: u64,
+    #[pyo3(from_py_with = crate::convert::whole_usize)] per_ball: usize,
+    #[pyo3(from_py_with = crate::convert::whole_u64)] seed: u64,
     cone_deg: f64,
     max_offset_mm: f64,
     margin_deg: f64,
@@ -144,7 +144,7 @@ pub fn simulate_ball_measurements(
     let (model, art) = (truth.get().model(), artifact.get().inner());
     py.detach(|| sim::ball_measurements(model, art, per_ball, &spread, &noise, seed))
         .map(Measurements::new)
-        .map_err(core_err)
+        .map_err(crate::errors::arg_err)
 }
 
 /// `n` simulated laser-tracker points on the robot `truth` (seeded): joint sets uniform
@@ -157,8 +157,8 @@ pub fn simulate_ball_measurements(
 pub fn simulate_tracker_points(
     py: Python<'_>,
     truth: &Bound<'_, Robot>,
-    n: usize,
-    seed: u64,
+    #[pyo3(from_py_with = crate::convert::whole_usize)] n: usize,
+    #[pyo3(from_py_with = crate::convert::whole_u64)] seed: u64,
     margin_deg: f64,
     noise: Option<&Bound<'_, PyDict>>,
     noise_free: bool,
@@ -180,6 +180,6 @@ pub fn simulate_tracker_points(
     }
     let pts = py
         .detach(|| sim::tracker_points(model, n, margin_deg, &noise, seed))
-        .map_err(crate::errors::core_err)?;
+        .map_err(crate::errors::arg_err)?;
     Ok(Points::new(pts))
 }

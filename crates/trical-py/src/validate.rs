@@ -296,6 +296,16 @@ pub fn validate_py(
     if pts.is_empty() {
         return Err(PyValueError::new_err("points: no point measurements"));
     }
+    // Joint readings no arm of this model can give (beyond the limits by more than the
+    // documented margin) are refused, naming the point and the joint.
+    for (k, p) in pts.iter().enumerate() {
+        trical_core::model::check_joints_within_limits(
+            robot.get().model(),
+            &p.q,
+            trical_core::model::JOINT_LIMIT_MARGIN_DEG,
+        )
+        .map_err(|e| crate::errors::core_err_at(e, &format!("points[{k}]")))?;
+    }
     let registration = match nests {
         Some(n) => {
             let (w, t) = nest_pairs(n)?;
