@@ -12,6 +12,7 @@ pub mod campaign_identity;
 pub mod campaign_lock;
 pub mod cell;
 pub mod centering;
+pub mod csv_table;
 pub mod devices;
 pub mod files;
 pub mod krl_file;
