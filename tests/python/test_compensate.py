@@ -180,3 +180,35 @@ def _pose(v: list[float]) -> np.ndarray:
     t[:3, :3] = rz @ ry @ rx
     t[:3, 3] = v[:3]
     return t
+
+
+def test_joint_targets_outside_the_limits_are_never_wrapped_into_them(
+    nominal: trical.Robot, calibrated: trical.Robot
+) -> None:
+    # The KR 6 R700 sixx data sheet limits A1 to ±170°: 500° is the turn-equivalent of
+    # the legal 140°, and must not come back as 140° (or anything else).
+    q = np.array([[0, -90, 90, 0, 45, 0], [500, -90, 90, 0, 45, 0]], dtype=float)
+    with pytest.raises(trical.KinematicsError, match=r"target 1 .*A1 = 500"):
+        trical.compensate_joints(nominal, calibrated, q)
+    fake = trical.compensate_joints(nominal, calibrated, q, on_unreachable="nan")
+    assert np.isnan(fake[1]).all()
+    assert np.isfinite(fake[0]).all()
+    # Reference joints outside the limits: the same rule for pose targets.
+    desired = nominal.fk_many(q[:1])
+    with pytest.raises(trical.KinematicsError, match=r"A1 = 380"):
+        trical.compensate(
+            nominal, calibrated, desired, reference_deg=np.array([[380, -90, 90, 0, 45, 0]])
+        )
+    fake, qc = trical.compensate(
+        nominal,
+        calibrated,
+        desired,
+        reference_deg=np.array([[380, -90, 90, 0, 45, 0]]),
+        on_unreachable="nan",
+    )
+    assert np.isnan(fake[0]).all() and np.isnan(qc[0]).all()
+    # In a KRL program: reported, the literal kept as it was.
+    program = "DECL E6AXIS XBAD={A1 500,A2 -90,A3 90,A4 0,A5 45,A6 0}\r\n"
+    text, report = trical.compensate_krl(nominal, calibrated, program)
+    assert text == program
+    assert report[0]["new"] is None and "A1 = 500" in report[0]["error"]

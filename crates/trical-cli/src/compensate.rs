@@ -6,18 +6,22 @@
 //! literals are rewritten in place (see `trical_io::krl_file`; poses relative to the
 //! nominal model's base F0, i.e. `$BASE` = F0 and `$TOOL` = the model's tool).
 //!
-//! Unreachable targets are never moved silently: each is reported with its line, the exit
-//! status is 1, and nothing is written unless `--skip-unreachable` is given (then the CSV
-//! omits those rows and the KRL file keeps those literals unchanged).
+//! Targets that cannot be compensated — outside the joint limits (a joint target, the
+//! reference joints of a pose) or unreachable by the calibrated robot — are never moved
+//! into a legal motion: each is reported with its line, the exit status is 2 (1 if a
+//! literal is malformed), and nothing is written unless `--skip-unreachable` is given
+//! (then the CSV omits those rows and the KRL file keeps those literals unchanged).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde::Serialize;
-use trical_core::compensate::fake_target;
-use trical_core::{Chain, Frame};
-use trical_io::krl_file::{self, LiteralKind};
+use trical_core::Chain;
+use trical_core::compensate::{PoseFrame, fake_pose_deg};
+use trical_io::krl_file::{self, LiteralError};
+
+use crate::exit;
 
 /// Arguments of `trical compensate`.
 #[derive(Debug, clap::Args)]
@@ -38,7 +42,7 @@ pub struct CompensateArgs {
     /// Where the compensated CSV or KRL file goes.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
-    /// Write the output even if some targets are unreachable (still exit status 1).
+    /// Write the output even if some targets cannot be compensated (still exit status 2).
     #[arg(long)]
     skip_unreachable: bool,
 }
@@ -52,6 +56,9 @@ struct Line {
     fake: Option<[f64; 6]>,
     q_deg: Option<[f64; 6]>,
     error: Option<String>,
+    /// The target is malformed (input error, exit 1) rather than refused (exit 2).
+    #[serde(skip)]
+    malformed: bool,
 }
 
 /// Run `trical compensate`.
@@ -69,7 +76,7 @@ pub fn run(args: &CompensateArgs, json: bool) -> anyhow::Result<()> {
     if !json {
         writeln!(
             out,
-            "{} target(s), {} compensated, {} unreachable{}",
+            "{} target(s), {} compensated, {} not compensated{}",
             lines.len(),
             lines.len() - failed,
             failed,
@@ -107,25 +114,44 @@ pub fn run(args: &CompensateArgs, json: bool) -> anyhow::Result<()> {
         trical_io::write_atomic(&args.out, &bytes)?;
     }
     if failed > 0 {
-        let which: Vec<String> = lines
-            .iter()
-            .filter(|l| l.error.is_some())
-            .map(|l| format!("line {} {}", l.line, l.name))
-            .collect();
-        bail!(
-            "{failed} target(s) cannot be compensated ({}); {}",
-            which.join(", "),
-            if args.skip_unreachable {
-                format!("{} written without them", args.out.display())
-            } else {
-                format!(
-                    "nothing written to {} (use --skip-unreachable to write the others)",
-                    args.out.display()
-                )
-            }
-        );
+        return Err(not_compensated(&lines, args).into());
     }
     Ok(())
+}
+
+/// The error of a run with targets left uncompensated: which (line and name), whether
+/// the output was written, exit 2 (1 if any target is malformed input).
+fn not_compensated(lines: &[Line], args: &CompensateArgs) -> exit::Coded {
+    let bad: Vec<&Line> = lines.iter().filter(|l| l.error.is_some()).collect();
+    let which: Vec<String> = bad
+        .iter()
+        .map(|l| format!("line {} {}", l.line, l.name))
+        .collect();
+    let written = if args.skip_unreachable {
+        format!("{} written without them", args.out.display())
+    } else {
+        format!(
+            "nothing written to {} (use --skip-unreachable to write the others)",
+            args.out.display()
+        )
+    };
+    let first = bad
+        .first()
+        .and_then(|l| l.error.as_deref())
+        .map(|e| format!("; first: {e}"))
+        .unwrap_or_default();
+    exit::Coded {
+        code: if bad.iter().any(|l| l.malformed) {
+            exit::INPUT
+        } else {
+            exit::BOUND
+        },
+        message: format!(
+            "{} target(s) cannot be compensated ({}){first}; {written}",
+            bad.len(),
+            which.join(", ")
+        ),
+    }
 }
 
 fn krl(path: &Path, calibrated: &Chain, nominal: &Chain) -> anyhow::Result<(Vec<Line>, Vec<u8>)> {
@@ -157,14 +183,12 @@ fn krl(path: &Path, calibrated: &Chain, nominal: &Chain) -> anyhow::Result<(Vec<
         .map(|r| Line {
             line: r.line,
             name: r.name,
-            kind: match r.kind {
-                LiteralKind::Pose => "pose",
-                LiteralKind::Axis => "axis",
-            },
+            kind: r.kind.name(),
             desired: r.old,
             fake: r.new,
             q_deg: None,
-            error: r.error,
+            malformed: matches!(r.error, Some(LiteralError::Malformed(_))),
+            error: r.error.map(|e| e.to_string()),
         })
         .collect();
     Ok((lines, new_bytes))
@@ -233,9 +257,6 @@ fn csv(path: &Path, calibrated: &Chain, nominal: &Chain) -> anyhow::Result<(Vec<
     let mut lines = Vec::with_capacity(rows.len());
     let mut csv = String::from("x,y,z,alpha,beta,gamma,q1,q2,q3,q4,q5,q6\n");
     for (line, p, q) in rows {
-        let desired =
-            Frame::from_xyz_zyx([p[0], p[1], p[2]], [p[3], p[4], p[5]].map(f64::to_radians));
-        let reference = q.map(|q| q.map(f64::to_radians));
         let mut l = Line {
             line,
             name: format!("row {line}"),
@@ -244,17 +265,20 @@ fn csv(path: &Path, calibrated: &Chain, nominal: &Chain) -> anyhow::Result<(Vec<
             fake: None,
             q_deg: None,
             error: None,
+            malformed: false,
         };
-        match fake_target(calibrated, nominal, &desired, reference.as_ref()) {
-            Ok((fake, qc)) => {
-                let a = fake.zyx().map(f64::to_degrees);
-                let f = [fake.p[0], fake.p[1], fake.p[2], a[0], a[1], a[2]];
-                let qd = qc.map(f64::to_degrees);
-                let cells: Vec<String> = f.iter().chain(&qd).map(|v| format!("{v:.9}")).collect();
+        match fake_pose_deg(calibrated, nominal, &p, PoseFrame::World, q.as_ref()) {
+            Ok(fp) => {
+                let cells: Vec<String> = fp
+                    .pose
+                    .iter()
+                    .chain(&fp.q_deg)
+                    .map(|v| format!("{v:.9}"))
+                    .collect();
                 csv.push_str(&cells.join(","));
                 csv.push('\n');
-                l.fake = Some(f);
-                l.q_deg = Some(qd);
+                l.fake = Some(fp.pose);
+                l.q_deg = Some(fp.q_deg);
             }
             Err(e) => l.error = Some(e.to_string()),
         }

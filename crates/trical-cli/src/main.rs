@@ -6,8 +6,8 @@
 //! | code | meaning |
 //! |---|---|
 //! | 0 | ok |
-//! | 1 | usage or input error: bad flags (clap's usage errors too), a file that does not exist, malformed content, data that do not determine the parameters, unreachable targets |
-//! | 2 | a robot failed the `--fail-above` bound (`trical identify`) |
+//! | 1 | usage or input error: bad flags (clap's usage errors too), a file that does not exist, malformed content, data that do not determine the parameters |
+//! | 2 | a robot failed the `--fail-above` bound (`trical identify`); targets that cannot be compensated (outside the joint limits, unreachable: `trical compensate`) |
 //! | 3 | a device failed, or the OS failed to read or write a file (permission, a folder where a file should be or the reverse, disk full, I/O error) |
 //!
 //! When several apply (a batch), the worst wins: 3 over 2 over 1.

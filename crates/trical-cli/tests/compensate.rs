@@ -164,7 +164,7 @@ fn unreachable_literal_is_reported_with_its_line_and_nothing_is_written() {
     let program = PROGRAM.replace("INI\r\n", "INI\r\nPTP {X 5000,Y 0,Z 0,A 0,B 0,C 0}\r\n");
     std::fs::write(&src, &program).unwrap();
     let (code, stdout, err) = compensate(&thesis(), ("--krl", &src), &out, &[]);
-    assert_eq!(code, 1, "{stdout}{err}");
+    assert_eq!(code, 2, "{stdout}{err}");
     assert!(err.contains("line 10"), "{err}");
     assert!(
         stdout.contains("line 10 PTP (inline) (pose): NOT compensated"),
@@ -172,7 +172,7 @@ fn unreachable_literal_is_reported_with_its_line_and_nothing_is_written() {
     );
     assert!(!out.exists());
     let (code, _, err) = compensate(&thesis(), ("--krl", &src), &out, &["--skip-unreachable"]);
-    assert_eq!(code, 1, "{err}");
+    assert_eq!(code, 2, "{err}");
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.contains("\r\nPTP {X 5000,Y 0,Z 0,A 0,B 0,C 0}\r\n"));
     assert_eq!(skeleton(&text), skeleton(&program));
@@ -217,11 +217,11 @@ fn csv_targets_give_fake_poses_and_calibrated_joints() {
         let (dp, _) = fake.distance(&nom.tcp(&qc));
         assert!(dp < 1e-6);
     }
-    // An unreachable row: reported with its line, exit 1, nothing written.
+    // An unreachable row: reported with its line, exit 2, nothing written.
     std::fs::remove_file(&out).unwrap();
     std::fs::write(&csv, format!("{text}5000,0,0,0,0,0\n")).unwrap();
     let (code, _, err) = compensate(&thesis(), ("--targets", &csv), &out, &[]);
-    assert_eq!(code, 1);
+    assert_eq!(code, 2);
     assert!(err.contains("line 5"), "{err}");
     assert!(!out.exists());
     // A malformed row names its line.
@@ -229,4 +229,71 @@ fn csv_targets_give_fake_poses_and_calibrated_joints() {
     let (code, _, err) = compensate(&thesis(), ("--targets", &csv), &out, &[]);
     assert_eq!(code, 1);
     assert!(err.contains("line 2: z `x`"), "{err}");
+}
+
+/// The KR 6 R700 sixx data sheet limits A1 to ±170°. `A1 500` is the turn-equivalent of
+/// the legal 140°: it must be reported with its line and exit 2, never rewritten into
+/// 140° (or any legal value), with or without `--skip-unreachable`.
+#[test]
+fn krl_joint_target_outside_the_limits_is_reported_not_legalised() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("p.src");
+    let out = dir.path().join("o.src");
+    let illegal = "DECL E6AXIS XBAD={A1 500,A2 -90,A3 90,A4 0,A5 30,A6 0}\r\n";
+    let program = PROGRAM.replace("INI\r\n", &format!("INI\r\n{illegal}"));
+    std::fs::write(&src, &program).unwrap();
+    for calibrated in [nominal(), thesis()] {
+        let (code, stdout, err) = compensate(&calibrated, ("--krl", &src), &out, &[]);
+        assert_eq!(code, 2, "{stdout}{err}");
+        assert!(err.contains("line 10 XBAD"), "{err}");
+        assert!(err.contains("A1 = 500"), "{err}");
+        assert!(
+            stdout.contains("line 10 XBAD (axis): NOT compensated"),
+            "{stdout}"
+        );
+        assert!(!out.exists());
+        let (code, _, err) =
+            compensate(&calibrated, ("--krl", &src), &out, &["--skip-unreachable"]);
+        assert_eq!(code, 2, "{err}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            text.contains(illegal),
+            "the illegal literal is kept as it was"
+        );
+        std::fs::remove_file(&out).unwrap();
+    }
+    // Malformed (a field missing) is an input error: exit 1.
+    let program = PROGRAM.replace("INI\r\n", "INI\r\nDECL E6AXIS XM={A1 0,A2 -90}\r\n");
+    std::fs::write(&src, &program).unwrap();
+    let (code, stdout, err) = compensate(&thesis(), ("--krl", &src), &out, &[]);
+    assert_eq!(code, 1, "{stdout}{err}");
+    assert!(err.contains("line 10 XM"), "{err}");
+}
+
+/// CSV reference joints beyond the limits (q1 = 377° for a pose reached at 17°): the row
+/// is reported with its line and exit 2, not solved with the legal 17°.
+#[test]
+fn csv_targets_outside_the_limits_are_reported_not_legalised() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("t.csv");
+    let out = dir.path().join("o.csv");
+    let nom = chain("robots/kr6-r700-sixx.toml");
+    let q = [17.0f64, -80.0, 100.0, 20.0, 40.0, -30.0];
+    let t = nom.tcp(&q.map(f64::to_radians));
+    let a = t.zyx().map(f64::to_degrees);
+    let pose = format!(
+        "{:.9},{:.9},{:.9},{:.9},{:.9},{:.9}",
+        t.p[0], t.p[1], t.p[2], a[0], a[1], a[2]
+    );
+    let header = "x,y,z,alpha,beta,gamma,q1,q2,q3,q4,q5,q6\n";
+    std::fs::write(&csv, format!("{header}{pose},17,-80,100,20,40,-30\n")).unwrap();
+    let (code, stdout, err) = compensate(&thesis(), ("--targets", &csv), &out, &[]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    std::fs::remove_file(&out).unwrap();
+    std::fs::write(&csv, format!("{header}{pose},377,-80,100,20,40,-30\n")).unwrap();
+    let (code, stdout, err) = compensate(&thesis(), ("--targets", &csv), &out, &[]);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(err.contains("line 2 row 2"), "{err}");
+    assert!(err.contains("A1 = 377"), "{err}");
+    assert!(!out.exists());
 }

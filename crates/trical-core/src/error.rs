@@ -121,6 +121,30 @@ pub enum CoreError {
         /// Which routine.
         what: String,
     },
+    /// A joint target (or the reference joints of a pose target) outside the joint
+    /// limits: compensation refuses it instead of moving it into the limits, because the
+    /// legal motion it would become (500° wrapped to 140°) is not the one programmed.
+    #[error(
+        "joint target A{joint} = {}° is outside the joint limits [{}°, {}°]",
+        short_deg(.value_deg), short_deg(.min_deg), short_deg(.max_deg)
+    )]
+    JointTargetOutsideLimits {
+        /// Which joint, 1-based (A1..A6).
+        joint: usize,
+        /// The value given, degrees.
+        value_deg: f64,
+        /// The lower limit, degrees.
+        min_deg: f64,
+        /// The upper limit, degrees.
+        max_deg: f64,
+    },
+}
+
+/// Degrees as a user typed them: rounded to 1e-9 (a degree → radian → degree round trip
+/// turns 377 into 377.00000000000006).
+fn short_deg(v: &f64) -> f64 {
+    let r = (v * 1e9).round() / 1e9;
+    if r.is_finite() { r } else { *v }
 }
 
 /// Result alias for trical-core.

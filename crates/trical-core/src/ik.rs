@@ -264,6 +264,13 @@ impl Geometry {
     }
 }
 
+/// One arm branch of the analytic IK: θ1..θ3 and their flags, before the wrist.
+struct Arm {
+    th: [f64; 3],
+    shoulder: Shoulder,
+    elbow: Elbow,
+}
+
 /// Shift a joint value by turns into its limits, preferring (−π, π].
 fn fit_turn(v: f64, lim: [f64; 2]) -> Option<f64> {
     let mut w = v.rem_euclid(TAU);
@@ -448,41 +455,13 @@ impl Chain {
                 let qx = g.a2 + c3 * g.b[0] - s3 * g.b[1];
                 let qy = s3 * g.b[0] + c3 * g.b[1];
                 let th2 = p[1].atan2(p[0]) - qy.atan2(qx);
-                let elbow = elbow_of_sign(sign, &g);
-                // Orientation of frame 3, then the wrist.
-                let r03 = self.links[0].transform(th1).r
-                    * self.links[1].transform(th2).r
-                    * self.links[2].transform(th3).r;
-                // M = Rx(α3)ᵀ R03ᵀ R06 = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6).
-                let m = self.links[3].r_ab.transpose() * r03.transpose() * t06.r;
-                let (mx, my, mz) = (m[(0, 2)], m[(1, 2)], m[(2, 2)]);
-                let s5abs = mx.hypot(my);
-                if s5abs < tol::WRIST && !seeding {
-                    first_err.get_or_insert(CoreError::Singular { kind: "wrist" });
-                    continue;
-                }
-                let c5 = -g.s4 * g.s5 * mz;
-                for (wrist, sg) in [(Wrist::NoFlip, 1.0), (Wrist::Flip, -1.0)] {
-                    let mut th5 = (sg * s5abs).atan2(c5);
-                    if seeding && th5.sin().abs() < SEED_SPLIT {
-                        th5 = if c5 >= 0.0 {
-                            sg * SEED_SPLIT
-                        } else {
-                            sg * (PI - SEED_SPLIT)
-                        };
-                    }
-                    let th4 = (g.s5 * sg * my).atan2(g.s5 * sg * mx);
-                    let th6 = (-g.s4 * sg * m[(2, 1)]).atan2(g.s4 * sg * m[(2, 0)]);
-                    let th = [th1, th2, th3, th4, th5, th6];
-                    let q = std::array::from_fn(|i| wrap_pi(th[i] - self.links[i].offset));
-                    out.push(IkSolution {
-                        q,
-                        config: Config {
-                            shoulder,
-                            elbow,
-                            wrist,
-                        },
-                    });
+                let arm = Arm {
+                    th: [th1, th2, th3],
+                    shoulder,
+                    elbow: elbow_of_sign(sign, &g),
+                };
+                if let Err(e) = self.wrist_solutions(&g, &t06, &arm, seeding, &mut out) {
+                    first_err.get_or_insert(e);
                 }
             }
         }
@@ -492,6 +471,55 @@ impl Chain {
             }));
         }
         Ok(out)
+    }
+
+    /// The wrist step of the analytic IK: both wrist solutions (flip / no flip) of an arm
+    /// branch, pushed to `out`. `Singular` (wrist) when axes 4 and 6 align, unless
+    /// seeding (then a representative split seed).
+    fn wrist_solutions(
+        &self,
+        g: &Geometry,
+        t06: &Frame,
+        arm: &Arm,
+        seeding: bool,
+        out: &mut IkSolutions,
+    ) -> Result<()> {
+        let [th1, th2, th3] = arm.th;
+        // Orientation of frame 3, then the wrist.
+        let r03 = self.links[0].transform(th1).r
+            * self.links[1].transform(th2).r
+            * self.links[2].transform(th3).r;
+        // M = Rx(α3)ᵀ R03ᵀ R06 = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6).
+        let m = self.links[3].r_ab.transpose() * r03.transpose() * t06.r;
+        let (mx, my, mz) = (m[(0, 2)], m[(1, 2)], m[(2, 2)]);
+        let s5abs = mx.hypot(my);
+        if s5abs < tol::WRIST && !seeding {
+            return Err(CoreError::Singular { kind: "wrist" });
+        }
+        let c5 = -g.s4 * g.s5 * mz;
+        for (wrist, sg) in [(Wrist::NoFlip, 1.0), (Wrist::Flip, -1.0)] {
+            let mut th5 = (sg * s5abs).atan2(c5);
+            if seeding && th5.sin().abs() < SEED_SPLIT {
+                th5 = if c5 >= 0.0 {
+                    sg * SEED_SPLIT
+                } else {
+                    sg * (PI - SEED_SPLIT)
+                };
+            }
+            let th4 = (g.s5 * sg * my).atan2(g.s5 * sg * mx);
+            let th6 = (-g.s4 * sg * m[(2, 1)]).atan2(g.s4 * sg * m[(2, 0)]);
+            let th = [th1, th2, th3, th4, th5, th6];
+            let q = std::array::from_fn(|i| wrap_pi(th[i] - self.links[i].offset));
+            out.push(IkSolution {
+                q,
+                config: Config {
+                    shoulder: arm.shoulder,
+                    elbow: arm.elbow,
+                    wrist,
+                },
+            });
+        }
+        Ok(())
     }
 
     /// IK of a TCP pose in the world frame for any model: analytic where it is exact,

@@ -3,7 +3,7 @@
 
 mod common;
 
-use trical_core::compensate::{fake_joints, fake_target};
+use trical_core::compensate::{self, PoseFrame, fake_joints, fake_target};
 use trical_core::ik::nearest_turn;
 use trical_core::{Chain, CoreError, Frame, Joints};
 
@@ -104,4 +104,109 @@ fn identical_models_leave_targets_unchanged_and_unreachable_is_an_error() {
     assert!(max_dist(&qc, &q) < 1e-9);
     let far = Frame::translation(5000.0, 0.0, 0.0);
     assert!(fake_target(&nominal, &nominal, &far, None).is_err());
+}
+
+/// The KR 6 R700 sixx data sheet's limit of A1 is ±170°: a joint target at 500° (the
+/// turn-equivalent of 140°, which is legal) is refused, naming A1, its value and the
+/// limits — never compensated into the legal 140°.
+#[test]
+fn joint_target_outside_the_limits_is_refused_not_wrapped() {
+    let truth = Chain::new(&common::thesis());
+    let nominal = Chain::new(&common::nominal());
+    let q = [500.0f64, -90.0, 90.0, 0.0, 45.0, 0.0].map(f64::to_radians);
+    let err = fake_joints(&truth, &nominal, &q).unwrap_err();
+    match err {
+        CoreError::JointTargetOutsideLimits {
+            joint,
+            value_deg,
+            min_deg,
+            max_deg,
+        } => {
+            assert_eq!(joint, 1);
+            assert!((value_deg - 500.0).abs() < 1e-9);
+            assert!((min_deg + 170.0).abs() < 1e-9 && (max_deg - 170.0).abs() < 1e-9);
+        }
+        e => panic!("{e}"),
+    }
+    assert!(err_text(&truth, &nominal, &q).contains("A1 = 500"));
+    // A5 beyond the data sheet's ±120° by 0.001°: refused too; at the limit: accepted.
+    let a5 = |v: f64| [10.0f64, -80.0, 100.0, 20.0, v, -30.0].map(f64::to_radians);
+    assert!(matches!(
+        fake_joints(&truth, &nominal, &a5(120.001)),
+        Err(CoreError::JointTargetOutsideLimits { joint: 5, .. })
+    ));
+    assert!(fake_joints(&truth, &nominal, &a5(119.0)).is_ok());
+    assert!(matches!(
+        compensate::fake_joints_deg(&truth, &nominal, &[0.0, -90.0, 90.0, 0.0, 45.0, 500.0]),
+        Err(CoreError::JointTargetOutsideLimits { joint: 6, .. })
+    ));
+}
+
+fn err_text(truth: &Chain, nominal: &Chain, q: &Joints) -> String {
+    fake_joints(truth, nominal, q).unwrap_err().to_string()
+}
+
+/// Reference joints of a pose target outside the limits are refused the same way: they
+/// say which motion was taught, and that motion is illegal.
+#[test]
+fn reference_joints_outside_the_limits_are_refused() {
+    let truth = Chain::new(&common::thesis());
+    let nominal = Chain::new(&common::nominal());
+    let q = [0.3, -1.2, 1.4, 0.5, 0.8, -0.4];
+    let desired = truth.tcp(&q);
+    let mut reference = q;
+    reference[0] += std::f64::consts::TAU; // 377°: the same pose, beyond ±170°
+    assert!(matches!(
+        fake_target(&truth, &nominal, &desired, Some(&reference)),
+        Err(CoreError::JointTargetOutsideLimits { joint: 1, .. })
+    ));
+    assert!(fake_target(&truth, &nominal, &desired, Some(&q)).is_ok());
+}
+
+/// A pose target reached only with a joint outside the limits: every IK solution is
+/// refused (the error is the IK's), none is moved into the limits.
+#[test]
+fn pose_target_reached_only_outside_the_limits_is_refused() {
+    let truth = Chain::new(&common::thesis());
+    let nominal = Chain::new(&common::nominal());
+    // A5 = 130° (data sheet limit ±120°), the wrist flip giving −130°: both wrist
+    // branches are beyond the limits (FK does not look at limits).
+    let q = [0.0f64, -90.0, 90.0, 0.0, 130.0, 0.0].map(f64::to_radians);
+    let desired = nominal.tcp(&q);
+    match fake_target(&truth, &nominal, &desired, None) {
+        Err(CoreError::OutsideLimits { .. }) => {}
+        Ok((_, qc)) => panic!("compensated into {qc:?}"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// Program numbers (mm, ZYX degrees) relative to the nominal base: the fake target in
+/// the same frame, and an unchanged orientation keeps its original angle text values.
+#[test]
+fn pose_targets_in_program_numbers_relative_to_the_base() {
+    let truth = Chain::new(&common::thesis());
+    let nominal = Chain::new(&common::nominal());
+    let q = [0.3, -1.2, 1.4, 0.5, 0.8, -0.4];
+    let world = truth.tcp(&q);
+    let local = nominal.base.inverse() * world;
+    let a = local.zyx().map(f64::to_degrees);
+    let v = [local.p[0], local.p[1], local.p[2], a[0], a[1], a[2]];
+    let fp = compensate::fake_pose_deg(&truth, &nominal, &v, PoseFrame::NominalBase, None).unwrap();
+    // The calibrated robot at q_deg is on the desired world pose …
+    let qc = fp.q_deg.map(f64::to_radians);
+    let (dp, dr) = truth.tcp(&qc).distance(&world);
+    assert!(dp < 1e-6 && dr < 1e-9, "{dp} {dr}");
+    // … and the fake numbers, read relative to the nominal base, are FK_nominal(q).
+    let p = fp.pose;
+    let fake = nominal.base
+        * Frame::from_xyz_zyx([p[0], p[1], p[2]], [p[3], p[4], p[5]].map(f64::to_radians));
+    let (dp, dr) = fake.distance(&nominal.tcp(&qc));
+    assert!(dp < 1e-6 && dr < 1e-9, "{dp} {dr}");
+    // Identical models: the numbers come back (angles exactly, they are kept).
+    let same =
+        compensate::fake_pose_deg(&nominal, &nominal, &v, PoseFrame::NominalBase, None).unwrap();
+    for k in 0..3 {
+        assert!((same.pose[k] - v[k]).abs() < 1e-9);
+    }
+    assert_eq!(&same.pose[3..], &v[3..]);
 }

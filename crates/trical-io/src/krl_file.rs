@@ -9,11 +9,19 @@
 //! relative motions (`*_REL`) and everything in comments (`;` to the end of the line) are
 //! never touched.
 //!
+//! This module only finds, parses and prints: the literal syntax is the one parser of
+//! [`crate::kvp::krl`] (shared with KUKAVARPROXY values), the numbers come from
+//! [`trical_core::compensate`] (`fake_pose_deg`, `fake_joints_deg`).
+//!
 //! Rewriting replaces only the text of the `X Y Z A B C` (or `A1..A6`) values; every other
 //! byte (other fields such as `S`, `T`, `E1`, spacing, comments, line endings) is kept. A
-//! value whose new number equals the old one to 1e-9 (angles modulo 360°) keeps its
-//! original text, so compensation with identical models leaves a file byte-identical.
-//! New values are written with 6 decimals.
+//! value whose new number equals the old one to 1e-9 (pose angles A B C modulo 360°; joint
+//! values exactly, since A1 = 500° and 140° are different motions) keeps its original
+//! text, so compensation with identical models leaves a file byte-identical. New values
+//! are written by [`format_number`].
+//!
+//! A joint target outside the joint limits, or a pose the calibrated robot reaches only
+//! outside them, is reported and left unchanged — never rewritten into a legal motion.
 //!
 //! Frames: a pose literal is taken relative to the active `$BASE`, assumed to be the
 //! robot base F0 of the *nominal* model (world pose = nominal base · literal), with the
@@ -22,9 +30,10 @@
 
 use std::ops::Range;
 
-use trical_core::compensate::{fake_joints, fake_target};
-use trical_core::frame::rotation_angle;
-use trical_core::{Chain, Frame};
+use trical_core::compensate::{PoseFrame, fake_joints_deg, fake_pose_deg};
+use trical_core::{Chain, CoreError};
+
+use crate::kvp::krl::{AXIS_KEYS, Fields, POSE_KEYS, format_number, parse_fields, parse_number};
 
 /// What a literal is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,6 +42,16 @@ pub enum LiteralKind {
     Pose,
     /// A1..A6, degrees.
     Axis,
+}
+
+impl LiteralKind {
+    /// `pose` or `axis`, as reports name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LiteralKind::Pose => "pose",
+            LiteralKind::Axis => "axis",
+        }
+    }
 }
 
 /// One motion-target literal of a KRL text.
@@ -56,19 +75,12 @@ impl KrlLiteral {
         let spans = self.values.as_ref().map_err(Clone::clone)?;
         let mut out = [0.0; 6];
         for (o, r) in out.iter_mut().zip(spans) {
-            let t = text.get(r.clone()).unwrap_or("");
-            *o = t
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("`{t}` is not a finite number"))?;
+            *o = parse_number(text.get(r.clone()).unwrap_or(""))?;
         }
         Ok(out)
     }
 }
 
-const POSE_KEYS: [&str; 6] = ["X", "Y", "Z", "A", "B", "C"];
-const AXIS_KEYS: [&str; 6] = ["A1", "A2", "A3", "A4", "A5", "A6"];
 const MOTIONS: [&str; 6] = ["PTP", "LIN", "CIRC", "SPTP", "SLIN", "SCIRC"];
 
 fn is_ident(c: char) -> bool {
@@ -123,36 +135,32 @@ pub fn find_literals(text: &str) -> Vec<KrlLiteral> {
     out
 }
 
-/// Fields of the literal body `text[start..end]` (braces excluded): (key upper-cased,
-/// value range).
-fn fields(text: &str, start: usize, end: usize) -> (Option<String>, Vec<(String, Range<usize>)>) {
-    let mut body_start = start;
-    let inner = &text[start..end];
-    let mut ty = None;
-    if let Some(colon) = inner.find(':')
-        && !inner[..colon].contains(',')
-    {
-        ty = Some(inner[..colon].trim().to_ascii_uppercase());
-        body_start = start + colon + 1;
+/// The type a `DECL` before a literal declares: `DECL E6POS X=` and `DECL GLOBAL E6POS X=`
+/// (words last first: X, E6POS, [GLOBAL,] DECL).
+fn declared_type(upper: &[String]) -> Option<String> {
+    let p = upper.iter().position(|w| w == "DECL")?;
+    let ty = p.checked_sub(1).and_then(|q| upper.get(q))?;
+    if ty != "GLOBAL" {
+        return Some(ty.clone());
     }
-    let mut out = Vec::new();
-    let mut pos = body_start;
-    for part in text[body_start..end].split(',') {
-        let part_start = pos;
-        pos += part.len() + 1;
-        let lead = part.len() - part.trim_start().len();
-        let p = part.trim();
-        let Some(ws) = p.find(char::is_whitespace) else {
-            continue;
-        };
-        let key = p[..ws].to_ascii_uppercase();
-        let rest = &p[ws..];
-        let vlead = rest.len() - rest.trim_start().len();
-        let v = rest.trim();
-        let vstart = part_start + lead + ws + vlead;
-        out.push((key, vstart..vstart + v.len()));
+    p.checked_sub(2).and_then(|q| upper.get(q)).cloned()
+}
+
+/// The kind of a literal from its explicit or declared type, or — untyped after a motion
+/// keyword — from its fields; `None` for anything that is not a motion target.
+fn kind_of(type_name: Option<&str>, motion: bool, fields: &Fields) -> Option<LiteralKind> {
+    match type_name {
+        Some("E6POS" | "POS") => Some(LiteralKind::Pose),
+        Some("E6AXIS" | "AXIS") => Some(LiteralKind::Axis),
+        Some(_) => None,
+        None if motion && AXIS_KEYS.iter().all(|k| fields.get(k).is_some()) => {
+            Some(LiteralKind::Axis)
+        }
+        None if motion && POSE_KEYS.iter().any(|k| fields.get(k).is_some()) => {
+            Some(LiteralKind::Pose)
+        }
+        None => None,
     }
-    (ty, out)
 }
 
 fn classify(
@@ -162,35 +170,29 @@ fn classify(
     end: usize,
     line: usize,
 ) -> Option<KrlLiteral> {
-    let (ty, fields) = fields(text, open + 1, end - 1);
+    let parsed = parse_fields(text, open + 1..end - 1);
     let before = &text[line_start..open];
     let words = words_before(before);
     let upper: Vec<String> = words.iter().map(|w| w.to_ascii_uppercase()).collect();
     let assigned = before.trim_end().ends_with('=');
-    let decl_type = upper
-        .iter()
-        .position(|w| w == "DECL")
-        .and_then(|p| p.checked_sub(1).and_then(|q| upper.get(q)))
-        .filter(|t| *t != "GLOBAL")
-        .cloned()
-        .or_else(|| {
-            // `DECL GLOBAL E6POS X={…}`: words last first are X, E6POS, GLOBAL, DECL.
-            let p = upper.iter().position(|w| w == "DECL")?;
-            p.checked_sub(2).and_then(|q| upper.get(q)).cloned()
-        });
-    let has = |keys: &[&str]| keys.iter().all(|k| fields.iter().any(|(f, _)| f == k));
     let motion = !assigned && upper.first().is_some_and(|w| MOTIONS.contains(&w.as_str()));
-    let type_name = ty.or(if assigned { decl_type } else { None });
-    let kind = match type_name.as_deref() {
-        Some("E6POS" | "POS") => LiteralKind::Pose,
-        Some("E6AXIS" | "AXIS") => LiteralKind::Axis,
-        Some(_) => return None,
-        None if motion && has(&AXIS_KEYS) => LiteralKind::Axis,
-        None if motion && fields.iter().any(|(k, _)| POSE_KEYS.contains(&k.as_str())) => {
-            LiteralKind::Pose
-        }
-        None => return None,
+    let empty = Fields {
+        type_name: None,
+        fields: Vec::new(),
     };
+    let fields = parsed.as_ref().unwrap_or(&empty);
+    let explicit = fields.type_name.clone().or_else(|| {
+        // A malformed body still names its type before the colon.
+        let inner = &text[open + 1..end - 1];
+        let (ty, _) = inner.split_once(':')?;
+        (!ty.contains(',')).then(|| ty.trim().to_ascii_uppercase())
+    });
+    let type_name = explicit.or(if assigned {
+        declared_type(&upper)
+    } else {
+        None
+    });
+    let kind = kind_of(type_name.as_deref(), motion, fields)?;
     let name = if assigned {
         words.first().map(|w| w.to_string()).unwrap_or_default()
     } else {
@@ -200,16 +202,17 @@ fn classify(
         LiteralKind::Pose => &POSE_KEYS,
         LiteralKind::Axis => &AXIS_KEYS,
     };
-    let mut ranges = Vec::with_capacity(6);
-    let mut missing = Vec::new();
-    for k in keys {
-        match fields.iter().find(|(f, _)| f == k) {
-            Some((_, r)) => ranges.push(r.clone()),
-            None => missing.push(*k),
+    let values = parsed.and_then(|f| {
+        let missing: Vec<&str> = keys
+            .iter()
+            .filter(|k| f.get(k).is_none())
+            .copied()
+            .collect();
+        if !missing.is_empty() {
+            return Err(format!("no field {}", missing.join(", ")));
         }
-    }
-    let values = <[Range<usize>; 6]>::try_from(ranges)
-        .map_err(|_| format!("no field {}", missing.join(", ")));
+        Ok(keys.map(|k| f.get(k).cloned().unwrap_or_default()))
+    });
     Some(KrlLiteral {
         line,
         name,
@@ -217,6 +220,26 @@ fn classify(
         span: open..end,
         values,
     })
+}
+
+/// Why a literal was left unchanged.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LiteralError {
+    /// The literal does not parse (a field missing, a value not a number): the file is
+    /// wrong, whatever the models.
+    Malformed(String),
+    /// A well-formed target the compensation refuses: outside the joint limits,
+    /// unreachable by the calibrated robot, singular.
+    NotCompensated(CoreError),
+}
+
+impl std::fmt::Display for LiteralError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LiteralError::Malformed(m) => write!(f, "malformed literal: {m}"),
+            LiteralError::NotCompensated(e) => write!(f, "{e}"),
+        }
+    }
 }
 
 /// What happened to one literal.
@@ -232,12 +255,12 @@ pub struct LiteralReport {
     pub old: Option<[f64; 6]>,
     /// The compensated values written.
     pub new: Option<[f64; 6]>,
-    /// Why the literal was left unchanged (unreachable, malformed).
-    pub error: Option<String>,
+    /// Why the literal was left unchanged (malformed, outside the limits, unreachable).
+    pub error: Option<LiteralError>,
 }
 
-fn same(a: f64, b: f64, angle: bool) -> bool {
-    let d = if angle {
+fn same(a: f64, b: f64, modulo_turn: bool) -> bool {
+    let d = if modulo_turn {
         let d = (a - b).rem_euclid(360.0);
         d.min(360.0 - d)
     } else {
@@ -247,7 +270,8 @@ fn same(a: f64, b: f64, angle: bool) -> bool {
 }
 
 /// Replace the values of each literal by `new[k]` (where `Some`), keeping every other
-/// byte and the original text of values equal to 1e-9.
+/// byte and the original text of values equal to 1e-9 (pose angles modulo 360°, joint
+/// values exactly).
 pub fn rewrite(text: &str, literals: &[KrlLiteral], new: &[Option<[f64; 6]>]) -> String {
     let mut out = String::with_capacity(text.len() + 64);
     let mut at = 0;
@@ -256,12 +280,12 @@ pub fn rewrite(text: &str, literals: &[KrlLiteral], new: &[Option<[f64; 6]>]) ->
             continue;
         };
         for (k, r) in spans.iter().enumerate() {
-            let angle = lit.kind == LiteralKind::Axis || k >= 3;
-            if same(old[k], nv[k], angle) || r.start < at {
+            let orientation = lit.kind == LiteralKind::Pose && k >= 3;
+            if same(old[k], nv[k], orientation) || r.start < at {
                 continue;
             }
             out.push_str(&text[at..r.start]);
-            out.push_str(&format!("{:.6}", nv[k]));
+            out.push_str(&format_number(nv[k]));
             at = r.end;
         }
     }
@@ -269,14 +293,26 @@ pub fn rewrite(text: &str, literals: &[KrlLiteral], new: &[Option<[f64; 6]>]) ->
     out
 }
 
-/// A literal's pose (mm, degrees, relative to F0) as a world frame of `chain`.
-fn world_of(chain: &Chain, v: &[f64; 6]) -> Frame {
-    chain.base * Frame::from_xyz_zyx([v[0], v[1], v[2]], [v[3], v[4], v[5]].map(f64::to_radians))
+/// The compensated numbers of one literal, by the rules of [`trical_core::compensate`].
+fn compensate_literal(
+    lit: &KrlLiteral,
+    text: &str,
+    calibrated: &Chain,
+    nominal: &Chain,
+) -> Result<[f64; 6], LiteralError> {
+    let v = lit.numbers(text).map_err(LiteralError::Malformed)?;
+    let r = match lit.kind {
+        LiteralKind::Pose => {
+            fake_pose_deg(calibrated, nominal, &v, PoseFrame::NominalBase, None).map(|f| f.pose)
+        }
+        LiteralKind::Axis => fake_joints_deg(calibrated, nominal, &v),
+    };
+    r.map_err(LiteralError::NotCompensated)
 }
 
 /// Compensate every literal of a KRL text: the rewritten text and a report per literal.
-/// Literals that cannot be compensated (unreachable, malformed) are left unchanged and
-/// reported with an error.
+/// Literals that cannot be compensated (outside the limits, unreachable, malformed) are
+/// left unchanged and reported with an error.
 pub fn compensate_text(
     text: &str,
     calibrated: &Chain,
@@ -286,41 +322,16 @@ pub fn compensate_text(
     let mut reports = Vec::with_capacity(literals.len());
     let mut new = Vec::with_capacity(literals.len());
     for lit in &literals {
-        let old = lit.numbers(text);
-        let result = old.clone().and_then(|v| match lit.kind {
-            LiteralKind::Pose => {
-                let desired = world_of(nominal, &v);
-                fake_target(calibrated, nominal, &desired, None)
-                    .map(|(fake, _)| {
-                        let rel = nominal.base.inverse() * fake;
-                        let lit = nominal.base.inverse() * desired;
-                        // An unchanged orientation keeps its angles (A and C are ill
-                        // conditioned near B = ±90°).
-                        let a = if rotation_angle(&(rel.r.transpose() * lit.r)) < 1e-11 {
-                            [v[3], v[4], v[5]]
-                        } else {
-                            rel.zyx().map(f64::to_degrees)
-                        };
-                        [rel.p[0], rel.p[1], rel.p[2], a[0], a[1], a[2]]
-                    })
-                    .map_err(|e| e.to_string())
-            }
-            LiteralKind::Axis => fake_joints(calibrated, nominal, &v.map(f64::to_radians))
-                .map(|(q, _)| q.map(f64::to_degrees))
-                .map_err(|e| e.to_string()),
-        });
-        let (nv, error) = match result {
-            Ok(nv) => (Some(nv), None),
-            Err(e) => (None, Some(e)),
-        };
+        let result = compensate_literal(lit, text, calibrated, nominal);
+        let nv = result.as_ref().ok().copied();
         new.push(nv);
         reports.push(LiteralReport {
             line: lit.line,
             name: lit.name.clone(),
             kind: lit.kind,
-            old: old.ok(),
+            old: lit.numbers(text).ok(),
             new: nv,
-            error,
+            error: result.err(),
         });
     }
     (rewrite(text, &literals, &new), reports)
@@ -352,5 +363,38 @@ mod tests {
         new[0] = Some([1.5, 2.0, 3.25, 364.0, 5.0, 6.0]);
         let out = rewrite(text, &l, &new);
         assert_eq!(out, text.replacen("Z 3,", "Z 3.250000,", 1));
+    }
+
+    /// Joint values are motions, not angles modulo a turn: A4 = 370° is a different
+    /// command from 10° (the KR 6 A4 range is ±185°), so a new value a whole turn away is
+    /// written, not taken as "unchanged"; pose angles A B C are orientations and are.
+    #[test]
+    fn joint_values_a_turn_apart_are_rewritten_pose_angles_are_kept() {
+        let text = "DECL E6AXIS XA={A1 0,A2 -90,A3 90,A4 10,A5 30,A6 0}\n\
+                    DECL E6POS XP={X 1,Y 2,Z 3,A 10,B 20,C 30}\n";
+        let l = find_literals(text);
+        let out = rewrite(
+            text,
+            &l,
+            &[
+                Some([0.0, -90.0, 90.0, 370.0, 30.0, 0.0]),
+                Some([1.0, 2.0, 3.0, 370.0, 20.0, -330.0]),
+            ],
+        );
+        assert_eq!(out, text.replacen("A4 10,", "A4 370.000000,", 1));
+    }
+
+    #[test]
+    fn malformed_literals_are_reported_as_such() {
+        let text = "DECL E6AXIS XM={A1 0,A2}\nDECL E6POS XP={X 1,Y 2,Z nan,A 0,B 0,C 0}\n";
+        let l = find_literals(text);
+        assert_eq!(l.len(), 2);
+        assert!(
+            l[0].values
+                .as_ref()
+                .unwrap_err()
+                .contains("`A2` has no value")
+        );
+        assert!(l[1].numbers(text).unwrap_err().contains("`nan`"));
     }
 }

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use trical_core::compensate::{fake_joints, fake_target};
 use trical_core::{Chain, Frame, Joints};
-use trical_io::krl_file::{self, LiteralKind};
+use trical_io::krl_file;
 
 use crate::convert::{joint_rows_from_deg, pose_to_frame, write_frame};
 use crate::errors::KinematicsError;
@@ -78,7 +78,8 @@ fn check_rows<T>(results: &[Result<T, trical_core::CoreError>], nan: bool) -> Py
 /// gamma]` (mm, ZYX degrees), or one pose. Returns `(fake, q_deg)`: the fake poses
 /// (N, 4, 4), mm, and the calibrated joints (N, 6), degrees. `on_unreachable="raise"`
 /// (default) raises KinematicsError naming the first target the calibrated robot cannot
-/// reach; `"nan"` fills its rows with NaN instead. Runs without the GIL.
+/// reach inside its joint limits (or whose `reference_deg` row is outside them);
+/// `"nan"` fills its rows with NaN instead. Runs without the GIL.
 #[pyfunction(name = "compensate")]
 #[pyo3(signature = (nominal, calibrated, targets, *, reference_deg=None, on_unreachable="raise"))]
 pub fn compensate_py<'py>(
@@ -136,8 +137,9 @@ pub fn compensate_py<'py>(
 
 /// Fake joint targets: what the programmer meant by joints `q` is the pose
 /// `FK_nominal(q)`; the fake joints are `IK_calibrated(FK_nominal(q))` nearest `q`.
-/// `q_deg`: (N, 6) degrees; returns (N, 6) degrees. `on_unreachable` as
-/// :func:`compensate`. Runs without the GIL.
+/// `q_deg`: (N, 6) degrees; returns (N, 6) degrees. A row outside the joint limits
+/// (A1 = 500°) is never wrapped into them: it counts as unreachable, and
+/// `on_unreachable` applies as in :func:`compensate`. Runs without the GIL.
 #[pyfunction]
 #[pyo3(signature = (nominal, calibrated, q_deg, *, on_unreachable="raise"))]
 pub fn compensate_joints<'py>(
@@ -173,8 +175,9 @@ pub fn compensate_joints<'py>(
 ///
 /// Returns `(text, report)`: the rewritten text and one dict per literal `{"line": int,
 /// "name": str, "kind": "pose" | "axis", "old": list | None, "new": list | None, "error":
-/// str | None}`; a literal that cannot be compensated (unreachable, malformed) is left
-/// unchanged and has its `error` set — check it, nothing raises.
+/// str | None}`; a literal that cannot be compensated (outside the joint limits,
+/// unreachable, malformed) is left unchanged and has its `error` set — check it, nothing
+/// raises.
 #[pyfunction]
 pub fn compensate_krl<'py>(
     py: Python<'py>,
@@ -193,16 +196,10 @@ pub fn compensate_krl<'py>(
         let d = PyDict::new(py);
         d.set_item("line", r.line)?;
         d.set_item("name", r.name)?;
-        d.set_item(
-            "kind",
-            match r.kind {
-                LiteralKind::Pose => "pose",
-                LiteralKind::Axis => "axis",
-            },
-        )?;
+        d.set_item("kind", r.kind.name())?;
         d.set_item("old", r.old.map(|v| v.to_vec()))?;
         d.set_item("new", r.new.map(|v| v.to_vec()))?;
-        d.set_item("error", r.error)?;
+        d.set_item("error", r.error.map(|e| e.to_string()))?;
         list.append(d)?;
     }
     Ok((new_text, list))

@@ -17,7 +17,7 @@
 //! |-------------------------------------------------------------------|-----------------------|
 //! | `CoreError::ModelSyntax`, `ModelInvalid`, `UnknownParameter`      | `ModelError`          |
 //! | `CoreError::Unreachable`, `Singular`, `OutsideLimits`,            | `KinematicsError`     |
-//! | `NotAnalytic`, `NoConvergence`                                    |                       |
+//! | `NotAnalytic`, `NoConvergence`, `JointTargetOutsideLimits`        |                       |
 //! | `CoreError::UnknownBall`, `Registration`                          | `MeasurementError`    |
 //! | `CoreError::Planning`                                             | `PlanningError`       |
 //! | `CoreError::RankDeficient`, `TooFewMeasurements`, `InvalidOption`,| `IdentificationError` |
@@ -109,7 +109,8 @@ fn core_class(e: &CoreError, msg: String) -> PyErr {
         | CoreError::Singular { .. }
         | CoreError::OutsideLimits { .. }
         | CoreError::NotAnalytic { .. }
-        | CoreError::NoConvergence { .. } => KinematicsError::new_err(msg),
+        | CoreError::NoConvergence { .. }
+        | CoreError::JointTargetOutsideLimits { .. } => KinematicsError::new_err(msg),
         CoreError::UnknownBall { .. } | CoreError::Registration { .. } => {
             MeasurementError::new_err(msg)
         }
