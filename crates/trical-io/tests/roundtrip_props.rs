@@ -21,7 +21,7 @@ fn within_print_precision(got: f64, want: f64) -> bool {
     (got - want).abs() <= half_unit * (1.0 + 1e-9) + want.abs() * f64::EPSILON
 }
 
-fn finite() -> impl Strategy<Value = f64> {
+fn finite() -> impl Strategy<Value = f64> + Clone {
     prop_oneof![
         -1e4..1e4f64,
         -1e-5..1e-5f64,
@@ -30,7 +30,7 @@ fn finite() -> impl Strategy<Value = f64> {
 }
 
 /// Values with at most 6 decimals: micro-units, as a controller stores them.
-fn micro() -> impl Strategy<Value = f64> {
+fn micro() -> impl Strategy<Value = f64> + Clone {
     (-1_000_000_000_000i64..1_000_000_000_000).prop_map(|m| m as f64 / 1e6)
 }
 
@@ -97,7 +97,8 @@ proptest! {
             prop_assert!(d.min((360.0 - d).abs()) <= 1e-6, "{} vs {}", np[k], p2[k]);
             prop_assert!(within_print_precision(nq[k], q2[k]) || (nq[k] - q2[k]).abs() <= 1e-9);
         }
-        prop_assert!(out.ends_with(&format!("DECL FRAME F={}\r\nEND\r\n", format_frame(&p))));
+        let tail = format!("DECL FRAME F={}\r\nEND\r\n", format_frame(&p));
+        prop_assert!(out.ends_with(&tail));
     }
 
     #[test]
@@ -167,4 +168,26 @@ fn printer_is_fixed_point_with_six_decimals() {
     assert_eq!(format_number(-2.25), "-2.250000");
     assert_eq!(format_number(0.0000015), "0.000002");
     assert_eq!(format_number(1e21), "1000000000000000000000.000000");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(5000))]
+
+    /// Hostile text (braces, colons, commas, keys, numbers, comments, line breaks, any
+    /// Unicode) never panics either user of the KRL parser; errors are values.
+    #[test]
+    fn krl_parsers_never_panic(
+        s in "([{}:,;=\r\n ]|DECL|E6POS|E6AXIS|PTP|LIN|X|A1|-?[0-9.e]{1,6}|\\PC){0,60}",
+    ) {
+        let _ = parse_axis(&s);
+        let _ = parse_frame(&s);
+        let _ = parse_struct(&s);
+        for lit in find_literals(&s) {
+            let _ = lit.numbers(&s);
+            prop_assert!(lit.span.end <= s.len());
+        }
+        let lits = find_literals(&s);
+        let new = vec![Some([1.0; 6]); lits.len()];
+        let _ = rewrite(&s, &lits, &new);
+    }
 }
