@@ -24,7 +24,7 @@
 //! |-------------------------------------------------------------------|-----------------------|
 //! | `CoreError::ModelSyntax`, `ModelInvalid`, `UnknownParameter`      | `ModelError`          |
 //! | `CoreError::Unreachable`, `Singular`, `OutsideLimits`,            | `KinematicsError`     |
-//! | `NotAnalytic`, `NoConvergence`                                    |                       |
+//! | `NotAnalytic`, `NoConvergence`, `JointTargetOutsideLimits`        |                       |
 //! | `CoreError::UnknownBall`, `Registration`, `JointOutsideLimits`    | `MeasurementError`    |
 //! | `CoreError::Planning`                                             | `PlanningError`       |
 //! | `CoreError::RankDeficient`, `TooFewMeasurements`, `InvalidOption`,| `IdentificationError` |
@@ -217,7 +217,8 @@ fn core_class(e: &CoreError, msg: String) -> PyErr {
         | CoreError::Singular { .. }
         | CoreError::OutsideLimits { .. }
         | CoreError::NotAnalytic { .. }
-        | CoreError::NoConvergence { .. } => KinematicsError::new_err(msg),
+        | CoreError::NoConvergence { .. }
+        | CoreError::JointTargetOutsideLimits { .. } => KinematicsError::new_err(msg),
         CoreError::UnknownBall { .. }
         | CoreError::Registration { .. }
         | CoreError::JointOutsideLimits { .. } => MeasurementError::new_err(msg),
