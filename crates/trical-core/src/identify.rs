@@ -1,33 +1,60 @@
-//! Parameter identification (thesis §4.3): Gauss–Newton on the identification Jacobian
-//! with SVD (faer), scaled columns, Levenberg–Marquardt damping when a step fails, and the
+//! Parameter identification (thesis §4.3): Gauss–Newton on the identification Jacobian,
+//! physically scaled columns, Levenberg–Marquardt damping when a step fails, and the
 //! parameters' covariance.
 //!
 //! Each observation gives three equations `target − T(q; ρ)·r = 0`, weighted by 1/σ. One
-//! iteration solves `J Δρ = ΔX` in the least-squares sense, `Δρ = J⁺ ΔX`, with J⁺ from the
-//! SVD of J with unit-RMS columns (so that mm, rad and rad/N·m weigh alike).
+//! iteration solves `J Δρ = ΔX` in the least-squares sense, `Δρ = J⁺ ΔX`, from the
+//! singular values and vectors of J with *physically scaled* columns (see
+//! [`physical_scales`]): every parameter is expressed as the millimetres it moves a point
+//! at the arm's reach — a length as itself, an angle times the arm's characteristic length
+//! L, a compliance times L and the joint's typical torque. The singular values and vectors
+//! come from the eigen-decomposition of JᵀJ when the system is well conditioned
+//! (condition number ≤ 1e4, see [`EIGEN_MAX_CONDITION`]) and from faer's SVD of J itself
+//! otherwise (near rank deficiency, a parameter with no effect at all).
 //!
-//! A direction the data do not determine shows as a scaled singular value below
-//! [`IdentifyOptions::rank_tolerance`] × σmax (default 1e-8: past that, noise of 1 µm would
-//! move the parameters by 100 m). Identification then refuses, naming the parameters in
-//! that direction, unless `truncate` asks for the minimum-norm (truncated SVD) solution.
+//! # Undetermined data are refused
+//!
+//! With the rows weighted by 1/σ and the columns in millimetres, a singular direction of
+//! scaled singular value s has an a-priori standard deviation of 1/s mm (the σ's given for
+//! the measurements propagated, before any fit). A direction is *undetermined* when
+//!
+//! - s ≤ [`IdentifyOptions::rank_tolerance`] × s_max (numerically null: a parameter with
+//!   no effect, two parameters that only move together), or
+//! - 1/s > [`IdentifyOptions::max_std_mm`] (default 1 mm): the data leave that
+//!   combination of parameters uncertain by more than a millimetre at the arm's reach.
+//!
+//! Each parameter's own a-priori σ (in the same millimetres) is at most the largest
+//! direction's, so "every direction determined to 1 mm" also means every length known to
+//! 1 mm, every angle to 1 mm / L (0.043° for the KR6 R700's L = 1344 mm) and every
+//! compliance to 1 mm / (L·τ_typ). One mm is three orders of magnitude above what a
+//! calibration is for (the thesis' 80 poses give σ ≤ 0.012 mm, 0.004°) and two below
+//! what undetermined data give (one ball and 11 poses: σ(base_y) 10–75 mm a priori,
+//! 121–1441 mm after the fit), so it separates them with margin on either side.
+//!
+//! Identification refuses undetermined data ([`CoreError::RankDeficient`]), naming the
+//! parameters of those directions, unless `truncate` asks for the solution without them
+//! (truncated SVD: those directions are left where the starting model has them, and
+//! [`Identification::truncated`] lists them).
 
 use faer::MatRef;
 use nalgebra::Vector3;
 
-use crate::chain::Chain;
+use crate::chain::{Chain, Workspace};
 use crate::error::{CoreError, Result};
 use crate::jacobian::JacobianWorkspace;
 use crate::model::RobotModel;
 use crate::observability::Observability;
 use crate::observation::Observation;
-use crate::params::ParamId;
+use crate::params::{ParamId, ParamKind, Unit};
 
-/// Options of [`identify`].
+/// Options of [`identify`]. Check them with [`IdentifyOptions::validate`] (which
+/// [`identify`] calls itself, so every front end refuses the same values).
 #[derive(Debug, Clone, PartialEq)]
 pub struct IdentifyOptions {
-    /// Maximum Gauss–Newton iterations.
+    /// Maximum Gauss–Newton iterations (at least 1: zero iterations would return the
+    /// starting model as if calibrated).
     pub max_iterations: usize,
-    /// Stop when the scaled step is below this (relative to 1 + the scaled parameters).
+    /// Stop when the scaled step (mm at the arm's reach) is below this.
     pub step_tolerance: f64,
     /// Stop when a step lowers the cost by less than this fraction.
     pub cost_tolerance: f64,
@@ -36,11 +63,15 @@ pub struct IdentifyOptions {
     /// (0.1 µm against the indicators' 1.8 µm), and the next Gauss–Newton step would not
     /// change a reported figure.
     pub point_tolerance_mm: f64,
-    /// Scaled singular values below this × σmax are unobservable directions.
+    /// Physically scaled singular values below this × the largest are numerically null
+    /// directions, in [0, 1).
     pub rank_tolerance: f64,
-    /// Drop unobservable directions (truncated SVD) instead of failing.
+    /// Largest a-priori standard deviation a direction of the (physically scaled)
+    /// parameters may have, mm at the arm's reach (module docs: why 1 mm).
+    pub max_std_mm: f64,
+    /// Drop undetermined directions (truncated SVD) instead of failing.
     pub truncate: bool,
-    /// Report parameter pairs whose correlation exceeds this in magnitude.
+    /// Report parameter pairs whose correlation exceeds this in magnitude, in (0, 1].
     pub correlation_threshold: f64,
 }
 
@@ -52,10 +83,80 @@ impl Default for IdentifyOptions {
             cost_tolerance: 1e-10,
             point_tolerance_mm: 1e-4,
             rank_tolerance: 1e-8,
+            max_std_mm: 1.0,
             truncate: false,
             correlation_threshold: 0.95,
         }
     }
+}
+
+fn invalid(name: &str, reason: String) -> CoreError {
+    CoreError::InvalidOption {
+        name: name.into(),
+        reason,
+    }
+}
+
+impl IdentifyOptions {
+    /// Check the options and the parameter list of an identification: the one place
+    /// where they are judged, so the CLI, the batch and Python refuse the same values
+    /// with the same words. [`identify`] calls it first.
+    pub fn validate(&self, params: &[ParamId]) -> Result<()> {
+        if self.max_iterations == 0 {
+            return Err(invalid(
+                "max_iterations",
+                "0: at least one iteration is needed (zero would return the starting model as if calibrated)".into(),
+            ));
+        }
+        let at_least_zero = [
+            ("step_tolerance", self.step_tolerance),
+            ("cost_tolerance", self.cost_tolerance),
+            ("point_tolerance_mm", self.point_tolerance_mm),
+        ];
+        for (name, v) in at_least_zero {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(name, format!("{v} is not a finite number ≥ 0")));
+            }
+        }
+        if !(self.rank_tolerance.is_finite() && (0.0..1.0).contains(&self.rank_tolerance)) {
+            return Err(invalid(
+                "rank_tolerance",
+                format!("{} is not a number in [0, 1)", self.rank_tolerance),
+            ));
+        }
+        if !(self.max_std_mm.is_finite() && self.max_std_mm > 0.0) {
+            return Err(invalid(
+                "max_std_mm",
+                format!("{} is not a finite number of mm > 0", self.max_std_mm),
+            ));
+        }
+        let c = self.correlation_threshold;
+        if !(c.is_finite() && c > 0.0 && c <= 1.0) {
+            return Err(invalid(
+                "correlation_threshold",
+                format!("{c} is not a number in (0, 1]"),
+            ));
+        }
+        check_parameter_list(params)
+    }
+}
+
+/// Refuse an empty parameter list or one that names a parameter twice (the second copy
+/// would be a column equal to the first: an undetermined pair). Shared by
+/// [`IdentifyOptions::validate`] and every front end that takes a list of names.
+pub fn check_parameter_list(params: &[ParamId]) -> Result<()> {
+    if params.is_empty() {
+        return Err(invalid("parameters", "no parameter to identify".into()));
+    }
+    for (k, p) in params.iter().enumerate() {
+        if params[..k].contains(p) {
+            return Err(invalid(
+                "parameters",
+                format!("parameter `{}` listed twice", p.name()),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// One identified parameter, in its outside unit.
@@ -67,7 +168,7 @@ pub struct Estimate {
     pub nominal: f64,
     /// Identified value.
     pub identified: f64,
-    /// Standard deviation.
+    /// Standard deviation (a posteriori: scaled by the σ factor).
     pub std: f64,
 }
 
@@ -90,9 +191,10 @@ pub struct Identification {
     pub max_mm: f64,
     /// √(SSR_w / (3n − m)): the a-posteriori σ factor (≈ 1 when the σ's are right).
     pub sigma_factor: f64,
-    /// Scaled singular values at the solution, largest first.
+    /// Singular values at the solution of the Jacobian with unit-RMS columns (the
+    /// scaling of the observability indices and DETMAX), largest first.
     pub singular_values: Vec<f64>,
-    /// Observability indices at the solution.
+    /// Observability indices at the solution (unit-RMS columns).
     pub observability: Observability,
     /// Directions dropped by the truncated SVD, each as the parameters it involves.
     pub truncated: Vec<Vec<String>>,
@@ -118,6 +220,15 @@ impl System {
             rows: 3 * n,
             m,
         }
+    }
+
+    /// Norm of column `c`.
+    fn column_norm(&self, c: usize) -> f64 {
+        self.j[c * self.rows..(c + 1) * self.rows]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
     }
 }
 
@@ -162,7 +273,7 @@ fn evaluate(
     residuals: Option<&mut Vec<Vector3<f64>>>,
 ) -> f64 {
     let base = Chain::new(model);
-    let mut ws = crate::chain::Workspace::new();
+    let mut ws = Workspace::new();
     let mut cost = 0.0;
     let mut res = residuals;
     if let Some(r) = res.as_deref_mut() {
@@ -180,7 +291,65 @@ fn evaluate(
     cost
 }
 
-/// SVD of the scaled Jacobian: column scales, U (3n × m), s, V (m × m), all column-major.
+/// The characteristic arm length L of a model, mm: the sum of every link length and
+/// offset (|a|, |d|) and of the tool offset — an upper bound on the lever arm through
+/// which an angle error moves the TCP, so that σ(angle)·L bounds the TCP motion it
+/// causes. At least 100 mm (a model of zero lengths still gets a finite scale).
+pub fn characteristic_length_mm(model: &RobotModel) -> f64 {
+    let links: f64 = model
+        .joints
+        .iter()
+        .map(|j| j.a_mm.abs() + j.d_mm.abs())
+        .sum();
+    let tool = Vector3::from(model.tool.xyz_mm).norm();
+    (links + tool).max(100.0)
+}
+
+/// The physical scale of each parameter of `params`: millimetres per internal unit
+/// (mm, rad, rad/N·m), i.e. how far one unit of the parameter moves a point at the arm's
+/// reach. Lengths: 1. Angles: L ([`characteristic_length_mm`]). Compliances: L · τ_typ,
+/// τ_typ the joint's RMS holding torque over the observations (N·m; what the data deflect
+/// the joint with) — or, for a joint the data barely load (below 1e-3 of the most loaded
+/// joint's), the most loaded joint's, so that an unexcited compliance counts as
+/// undetermined at the torques the arm does see.
+pub fn physical_scales(model: &RobotModel, obs: &[Observation], params: &[ParamId]) -> Vec<f64> {
+    let length = characteristic_length_mm(model);
+    let torque = typical_torques(model, obs);
+    let most = torque.iter().copied().fold(0.0, f64::max);
+    params
+        .iter()
+        .map(|p| match (p.unit(), p.kind()) {
+            (Unit::Mm, _) => 1.0,
+            (_, ParamKind::C(j)) => {
+                let t = if torque[j] > 1e-3 * most {
+                    torque[j]
+                } else {
+                    most
+                };
+                length * t.max(1e-9)
+            }
+            _ => length,
+        })
+        .collect()
+}
+
+/// RMS over the observations of each joint's holding torque, N·m.
+fn typical_torques(model: &RobotModel, obs: &[Observation]) -> [f64; 6] {
+    let base = Chain::new(model);
+    let mut ws = Workspace::new();
+    let mut sum = [0.0; 6];
+    for o in obs {
+        let tau = chain_for(&base, o, model).holding_torques(&o.q, &mut ws);
+        for (s, t) in sum.iter_mut().zip(tau) {
+            *s += t * t;
+        }
+    }
+    let n = obs.len().max(1) as f64;
+    sum.map(|s| (s / n).sqrt())
+}
+
+/// Singular values and vectors of the scaled Jacobian: column scales, U (3n × m), s,
+/// V (m × m), all column-major.
 struct ScaledSvd {
     scale: Vec<f64>,
     /// How the projections Uᵀe are formed.
@@ -224,6 +393,11 @@ impl ScaledSvd {
             }
         }
     }
+
+    /// The largest singular value.
+    fn smax(&self) -> f64 {
+        self.s.iter().copied().fold(0.0, f64::max)
+    }
 }
 
 /// A step moving no point by more than this (mm) keeps the last Jacobian for the
@@ -253,9 +427,10 @@ fn largest_point_move_mm(sys: &System, obs: &[Observation], scale: &[f64], step:
 /// Condition number (σmax / σmin of the scaled Jacobian) up to which the singular values
 /// and vectors are taken from the eigen-decomposition of JᵀJ: its eigenvalues carry an
 /// absolute error of ~ε·σmax², so σmin comes out to a relative ~ε·cond² ≤ 1e-8 there.
-/// Worse-conditioned (near rank-deficient) systems get the SVD of J itself, which resolves
-/// singular values down to ε·σmax and so tells an unobservable direction reliably.
-const EIGEN_MAX_CONDITION: f64 = 1e4;
+/// Worse-conditioned (near rank-deficient) systems get faer's SVD of J itself, which
+/// resolves singular values down to ε·σmax and so tells an unobservable direction
+/// reliably.
+pub const EIGEN_MAX_CONDITION: f64 = 1e4;
 
 /// Singular values (descending) and right singular vectors (column-major, m × m) of the
 /// column-major `rows × m` matrix `js` from the eigen-decomposition of `jsᵀjs`, or None
@@ -280,55 +455,9 @@ fn svd_by_eigen(js: &[f64], rows: usize, m: usize) -> Option<(Vec<f64>, Vec<f64>
     Some((s, v))
 }
 
-fn scaled_svd(sys: &System, n_obs: usize) -> Result<ScaledSvd> {
-    let (rows, m) = (sys.rows, sys.m);
-    let norms: Vec<f64> = (0..m)
-        .map(|c| {
-            sys.j[c * rows..(c + 1) * rows]
-                .iter()
-                .map(|x| x * x)
-                .sum::<f64>()
-                .sqrt()
-        })
-        .collect();
-    let max_norm = norms.iter().copied().fold(0.0, f64::max);
-    let dead: Vec<usize> = (0..m)
-        .filter(|&c| norms[c] <= 1e-14 * max_norm.max(1e-300))
-        .collect();
-    let sq = (n_obs.max(1) as f64).sqrt();
-    let scale: Vec<f64> = norms
-        .iter()
-        .map(|&n| {
-            if n > 1e-14 * max_norm.max(1e-300) {
-                n / sq
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let mut js = sys.j.clone();
-    for c in 0..m {
-        for x in &mut js[c * rows..(c + 1) * rows] {
-            *x /= scale[c];
-        }
-    }
-    if js.iter().any(|x| !x.is_finite()) {
-        return Err(CoreError::Numerical {
-            what: "the identification Jacobian has non-finite entries".into(),
-        });
-    }
-    if dead.is_empty()
-        && let Some((s, v)) = svd_by_eigen(&js, rows, m)
-    {
-        return Ok(ScaledSvd {
-            scale,
-            left: Left::Scaled(js),
-            s,
-            v,
-            dead,
-        });
-    }
-    let a = MatRef::from_column_major_slice(&js, rows, m);
+/// faer's thin SVD of the column-major `rows × m` matrix `js`: U, s, V column-major.
+fn svd_by_faer(js: &[f64], rows: usize, m: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let a = MatRef::from_column_major_slice(js, rows, m);
     let svd = a.thin_svd().map_err(|e| CoreError::Numerical {
         what: format!("SVD did not converge ({e:?})"),
     })?;
@@ -345,13 +474,80 @@ fn scaled_svd(sys: &System, n_obs: usize) -> Result<ScaledSvd> {
             vv[c * m + r] = v[(r, c)];
         }
     }
+    Ok((uu, ss, vv))
+}
+
+/// `sys.j` with column `c` divided by `scale[c]`; an error if anything is not finite.
+fn scaled_columns(sys: &System, scale: &[f64]) -> Result<Vec<f64>> {
+    let rows = sys.rows;
+    let mut js = sys.j.clone();
+    for (c, s) in scale.iter().enumerate() {
+        for x in &mut js[c * rows..(c + 1) * rows] {
+            *x /= s;
+        }
+    }
+    if js.iter().any(|x| !x.is_finite()) {
+        return Err(CoreError::Numerical {
+            what: "the identification Jacobian has non-finite entries".into(),
+        });
+    }
+    Ok(js)
+}
+
+/// The decomposition of the Jacobian with columns divided by the physical `scale`
+/// (module docs): eigen path when well conditioned, faer's SVD otherwise.
+fn scaled_svd(sys: &System, physical: &[f64]) -> Result<ScaledSvd> {
+    let (rows, m) = (sys.rows, sys.m);
+    let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c) / physical[c]).collect();
+    let max_norm = norms.iter().copied().fold(0.0, f64::max).max(1e-300);
+    let dead: Vec<usize> = (0..m).filter(|&c| norms[c] <= 1e-14 * max_norm).collect();
+    // A dead column keeps scale 1: it is zero whatever its scale, and 1 keeps it finite.
+    let scale: Vec<f64> = (0..m)
+        .map(|c| if dead.contains(&c) { 1.0 } else { physical[c] })
+        .collect();
+    let js = scaled_columns(sys, &scale)?;
+    if dead.is_empty()
+        && let Some((s, v)) = svd_by_eigen(&js, rows, m)
+    {
+        return Ok(ScaledSvd {
+            scale,
+            left: Left::Scaled(js),
+            s,
+            v,
+            dead,
+        });
+    }
+    let (u, s, v) = svd_by_faer(&js, rows, m)?;
     Ok(ScaledSvd {
         scale,
-        left: Left::U(uu),
-        s: ss,
-        v: vv,
+        left: Left::U(u),
+        s,
+        v,
         dead,
     })
+}
+
+/// Singular values (descending) of the Jacobian with unit-RMS columns (‖J_j‖/√n): the
+/// scaling of the observability indices and of DETMAX, reported for comparison with them.
+fn rms_singular_values(sys: &System, n_obs: usize) -> Result<Vec<f64>> {
+    let (rows, m) = (sys.rows, sys.m);
+    let sq = (n_obs.max(1) as f64).sqrt();
+    let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c)).collect();
+    let max_norm = norms.iter().copied().fold(0.0, f64::max).max(1e-300);
+    let scale: Vec<f64> = norms
+        .iter()
+        .map(|&n| if n > 1e-14 * max_norm { n / sq } else { 1.0 })
+        .collect();
+    let js = scaled_columns(sys, &scale)?;
+    if let Some((s, _)) = svd_by_eigen(&js, rows, m) {
+        return Ok(s);
+    }
+    let s = MatRef::from_column_major_slice(&js, rows, m)
+        .singular_values()
+        .map_err(|e| CoreError::Numerical {
+            what: format!("SVD did not converge ({e:?})"),
+        })?;
+    Ok(s)
 }
 
 /// The parameters of singular direction `c` (share ≥ 0.1 of the unit vector), largest first.
@@ -365,73 +561,163 @@ fn direction_names(svd: &ScaledSvd, params: &[ParamId], c: usize) -> Vec<String>
         .collect()
 }
 
-/// Indices of singular values below tolerance (unobservable directions).
-fn null_directions(svd: &ScaledSvd, tol: f64) -> Vec<usize> {
-    let smax = svd.s.iter().copied().fold(0.0, f64::max);
+/// Indices of the undetermined directions (module docs): numerically null
+/// (s ≤ `rank_tolerance`·s_max) or with an a-priori σ 1/s above `max_std_mm`.
+fn null_directions(svd: &ScaledSvd, opts: &IdentifyOptions) -> Vec<usize> {
+    let smax = svd.smax();
     (0..svd.s.len())
-        .filter(|&c| svd.s[c] <= tol * smax)
+        .filter(|&c| {
+            let s = svd.s[c];
+            s <= opts.rank_tolerance * smax || s * opts.max_std_mm < 1.0
+        })
         .collect()
 }
 
-/// Identify `params` of `start` from `obs`.
-pub fn identify(
-    start: &RobotModel,
-    obs: &[Observation],
-    params: &[ParamId],
-    opts: &IdentifyOptions,
-) -> Result<Identification> {
-    let m = params.len();
-    let n = obs.len();
-    if m == 0 {
-        return Err(CoreError::InvalidOption {
-            name: "parameters".into(),
-            reason: "no parameter to identify".into(),
-        });
-    }
-    if 3 * n < m {
+/// Refuse the observations before any work: enough equations, valid σ's.
+fn check_observations(obs: &[Observation], m: usize) -> Result<()> {
+    if 3 * obs.len() < m {
         return Err(CoreError::TooFewMeasurements {
-            equations: 3 * n,
+            equations: 3 * obs.len(),
             parameters: m,
         });
     }
     for (k, o) in obs.iter().enumerate() {
         if !(o.sigma_mm.is_finite() && o.sigma_mm > 0.0) {
-            return Err(CoreError::InvalidOption {
-                name: format!("sigma of observation {}", k + 1),
-                reason: format!("{} is not a positive number", o.sigma_mm),
-            });
+            return Err(invalid(
+                &format!("sigma of observation {}", k + 1),
+                format!("{} is not a positive number", o.sigma_mm),
+            ));
         }
     }
-    let mut model = start.clone();
-    let mut sys = System::new(n, m);
-    let mut jw = JacobianWorkspace::new();
-    let mut cols = vec![[0.0; 3]; m];
-    let mut cost_history = Vec::new();
-    let mut truncated: Vec<Vec<String>> = Vec::new();
-    let mut converged = false;
-    let mut iterations = 0;
-    let mut lambda = 0.0;
-    let mut cost = evaluate(&model, obs, None);
-    // The SVD of the last Jacobian, and whether the model has moved since (by more than
-    // a step whose effect on the points is negligible for the statistics).
-    let mut last_svd: Option<ScaledSvd> = None;
-    let mut moved_since = true;
-    for it in 0..opts.max_iterations {
-        build(&model, obs, params, &mut sys, &mut jw, &mut cols);
-        cost_history.push(cost);
-        let svd = scaled_svd(&sys, n)?;
-        let null = rank_check(&svd, params, opts, &mut truncated, it == 0)?;
-        let smax = svd.s.iter().copied().fold(0.0, f64::max);
-        let ute = svd.ute(&sys.e);
-        let mut accepted = None;
+    Ok(())
+}
+
+/// Where Gauss–Newton left off: the model, its cost and what the statistics may reuse.
+struct Fit {
+    model: RobotModel,
+    cost: f64,
+    iterations: usize,
+    converged: bool,
+    /// The decomposition of the last Jacobian, if the model has not moved since by more
+    /// than a step whose effect on the points is negligible for the statistics.
+    reusable: Option<ScaledSvd>,
+}
+
+/// The state of one identification: inputs, scratch space and what is recorded.
+struct Solver<'a> {
+    obs: &'a [Observation],
+    params: &'a [ParamId],
+    opts: &'a IdentifyOptions,
+    physical: Vec<f64>,
+    sys: System,
+    jw: JacobianWorkspace,
+    cols: Vec<[f64; 3]>,
+    lambda: f64,
+    cost_history: Vec<f64>,
+    truncated: Vec<Vec<String>>,
+}
+
+/// An accepted damped step: the new model, its cost, the scaled step.
+struct Step {
+    model: RobotModel,
+    cost: f64,
+    scaled: Vec<f64>,
+}
+
+impl<'a> Solver<'a> {
+    fn new(
+        start: &RobotModel,
+        obs: &'a [Observation],
+        params: &'a [ParamId],
+        opts: &'a IdentifyOptions,
+    ) -> Solver<'a> {
+        let m = params.len();
+        Solver {
+            obs,
+            params,
+            opts,
+            physical: physical_scales(start, obs, params),
+            sys: System::new(obs.len(), m),
+            jw: JacobianWorkspace::new(),
+            cols: vec![[0.0; 3]; m],
+            lambda: 0.0,
+            cost_history: Vec::new(),
+            truncated: Vec::new(),
+        }
+    }
+
+    /// The Jacobian and residuals at `model`, decomposed.
+    fn linearise(&mut self, model: &RobotModel) -> Result<ScaledSvd> {
+        build(
+            model,
+            self.obs,
+            self.params,
+            &mut self.sys,
+            &mut self.jw,
+            &mut self.cols,
+        );
+        scaled_svd(&self.sys, &self.physical)
+    }
+
+    /// Gauss–Newton iterations from `start` until a stopping rule or `max_iterations`.
+    fn gauss_newton(&mut self, start: &RobotModel) -> Result<Fit> {
+        let mut fit = Fit {
+            model: start.clone(),
+            cost: evaluate(start, self.obs, None),
+            iterations: 0,
+            converged: false,
+            reusable: None,
+        };
+        for it in 0..self.opts.max_iterations {
+            let svd = self.linearise(&fit.model)?;
+            self.cost_history.push(fit.cost);
+            let null = rank_check(&svd, self.params, self.opts, &mut self.truncated)?;
+            let accepted = self.damped_step(&fit.model, fit.cost, &svd, &null)?;
+            fit.iterations = it + 1;
+            let Some(step) = accepted else {
+                // No step lowers the cost: at a minimum to rounding.
+                fit.converged = true;
+                fit.reusable = Some(svd);
+                break;
+            };
+            let step_norm = step.scaled.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let moved_mm = largest_point_move_mm(&self.sys, self.obs, &svd.scale, &step.scaled);
+            let decrease = fit.cost - step.cost;
+            fit.model = step.model;
+            fit.cost = step.cost;
+            // A step that moves no point by more than 0.1 µm leaves the Jacobian (and so
+            // the statistics) the same to far better than their own uncertainty.
+            fit.reusable = (moved_mm <= STATS_MOVE_MM).then_some(svd);
+            if step_norm < self.opts.step_tolerance
+                || decrease <= self.opts.cost_tolerance * fit.cost.max(1e-300)
+                || moved_mm <= self.opts.point_tolerance_mm
+            {
+                fit.converged = true;
+                break;
+            }
+        }
+        self.cost_history.push(fit.cost);
+        Ok(fit)
+    }
+
+    /// The Levenberg–Marquardt step from `model` (cost `cost`) over the kept directions:
+    /// the Gauss–Newton step if it lowers the cost, else damped ×10 up to 12 times.
+    /// None if no step lowers the cost.
+    fn damped_step(
+        &mut self,
+        model: &RobotModel,
+        cost: f64,
+        svd: &ScaledSvd,
+        null: &[usize],
+    ) -> Result<Option<Step>> {
+        let m = self.params.len();
+        let smax = svd.smax();
+        let ute = svd.ute(&self.sys.e);
         for _ in 0..12 {
             let mut step = vec![0.0; m];
-            for c in 0..m {
-                if null.contains(&c) {
-                    continue;
-                }
+            for c in (0..m).filter(|c| !null.contains(c)) {
                 let s = svd.s[c];
-                let f = s / (s * s + lambda) * ute[c];
+                let f = s / (s * s + self.lambda) * ute[c];
                 for k in 0..m {
                     step[k] += svd.v[c * m + k] * f;
                 }
@@ -441,73 +727,94 @@ pub fn identify(
             for &k in &svd.dead {
                 step[k] = 0.0;
             }
-            let mut trial = model.clone();
-            for k in 0..m {
-                let p = params[k];
-                let d = step[k] / svd.scale[k] / p.unit().to_internal();
-                trial.set_param(p, trial.param(p) + d)?;
-            }
-            let c_new = evaluate(&trial, obs, None);
+            let trial = self.apply(model, svd, &step)?;
+            let c_new = evaluate(&trial, self.obs, None);
             if c_new <= cost {
-                accepted = Some((trial, c_new, step));
-                lambda = if lambda < 1e-12 * smax * smax {
+                self.lambda = if self.lambda < 1e-12 * smax * smax {
                     0.0
                 } else {
-                    lambda / 10.0
+                    self.lambda / 10.0
                 };
-                break;
+                return Ok(Some(Step {
+                    model: trial,
+                    cost: c_new,
+                    scaled: step,
+                }));
             }
-            lambda = if lambda == 0.0 {
+            self.lambda = if self.lambda == 0.0 {
                 1e-6 * smax * smax
             } else {
-                lambda * 10.0
+                self.lambda * 10.0
             };
         }
-        iterations = it + 1;
-        last_svd = Some(svd);
-        let Some((trial, c_new, step)) = accepted else {
-            // No step lowers the cost: at a minimum to rounding.
-            converged = true;
-            moved_since = false;
-            break;
-        };
-        let step_norm = step.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let scale = last_svd.as_ref().map_or(&[][..], |s| &s.scale[..]);
-        let moved_mm = largest_point_move_mm(&sys, obs, scale, &step);
-        // A step that moves no point by more than 0.1 µm leaves the Jacobian (and so the
-        // statistics) the same to far better than their own uncertainty.
-        moved_since = moved_mm > STATS_MOVE_MM;
-        let decrease = cost - c_new;
-        model = trial;
-        cost = c_new;
-        if step_norm < opts.step_tolerance
-            || decrease <= opts.cost_tolerance * cost.max(1e-300)
-            || moved_mm <= opts.point_tolerance_mm
-        {
-            converged = true;
-            break;
-        }
+        Ok(None)
     }
-    cost_history.push(cost);
-    // Statistics at the solution (the last Jacobian if the final step was negligible).
-    let svd = match last_svd {
-        Some(svd) if !moved_since => svd,
-        _ => {
-            build(&model, obs, params, &mut sys, &mut jw, &mut cols);
-            scaled_svd(&sys, n)?
+
+    /// `model` moved by the scaled `step`.
+    fn apply(&self, model: &RobotModel, svd: &ScaledSvd, step: &[f64]) -> Result<RobotModel> {
+        let mut trial = model.clone();
+        for (k, &p) in self.params.iter().enumerate() {
+            let d = step[k] / svd.scale[k] / p.unit().to_internal();
+            trial.set_param(p, trial.param(p) + d)?;
         }
-    };
-    let null = null_directions(&svd, opts.rank_tolerance);
-    let mut residuals = Vec::with_capacity(n);
-    let ssr = evaluate(&model, obs, Some(&mut residuals));
-    let dof = 3 * n - m;
-    let var = if dof > 0 { ssr / dof as f64 } else { 1.0 };
-    // Covariance in scaled space: var · V S⁻² Vᵀ over the kept directions.
+        Ok(trial)
+    }
+
+    /// Residuals, covariance, correlations and indices at the solution of `fit`.
+    fn statistics(mut self, start: &RobotModel, fit: Fit) -> Result<Identification> {
+        let (n, m) = (self.obs.len(), self.params.len());
+        let svd = match fit.reusable {
+            Some(svd) => {
+                // The Jacobian of the last iteration is still the one at the solution.
+                svd
+            }
+            None => self.linearise(&fit.model)?,
+        };
+        let null = null_directions(&svd, self.opts);
+        let mut residuals = Vec::with_capacity(n);
+        let ssr = evaluate(&fit.model, self.obs, Some(&mut residuals));
+        let dof = 3 * n - m;
+        let var = if dof > 0 { ssr / dof as f64 } else { 1.0 };
+        let cov = covariance(&svd, &null, var);
+        let estimates = self
+            .params
+            .iter()
+            .enumerate()
+            .map(|(k, &p)| Estimate {
+                id: p,
+                nominal: start.param(p),
+                identified: fit.model.param(p),
+                std: cov[k * m + k].max(0.0).sqrt() / (svd.scale[k] * p.unit().to_internal()),
+            })
+            .collect();
+        let norms: Vec<f64> = residuals.iter().map(|r| r.norm()).collect();
+        let rms_mm = (norms.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        let max_mm = norms.iter().copied().fold(0.0, f64::max);
+        let singular_values = rms_singular_values(&self.sys, n)?;
+        Ok(Identification {
+            model: fit.model,
+            estimates,
+            iterations: fit.iterations,
+            converged: fit.converged,
+            residuals,
+            rms_mm,
+            max_mm,
+            sigma_factor: var.sqrt(),
+            observability: Observability::from_singular_values(&singular_values, n),
+            singular_values,
+            truncated: std::mem::take(&mut self.truncated),
+            correlations: correlations(&cov, self.params, self.opts.correlation_threshold),
+            cost_history: self.cost_history,
+        })
+    }
+}
+
+/// Covariance of the scaled parameters, var · V S⁻² Vᵀ over the kept directions
+/// (row-major m × m).
+fn covariance(svd: &ScaledSvd, null: &[usize], var: f64) -> Vec<f64> {
+    let m = svd.s.len();
     let mut cov = vec![0.0; m * m];
-    for c in 0..m {
-        if null.contains(&c) {
-            continue;
-        }
+    for c in (0..m).filter(|c| !null.contains(c)) {
         let w = var / (svd.s[c] * svd.s[c]);
         for a in 0..m {
             let va = svd.v[c * m + a];
@@ -516,25 +823,20 @@ pub fn identify(
             }
         }
     }
-    let mut estimates = Vec::with_capacity(m);
-    for k in 0..m {
-        let p = params[k];
-        let f = svd.scale[k] * p.unit().to_internal();
-        estimates.push(Estimate {
-            id: p,
-            nominal: start.param(p),
-            identified: model.param(p),
-            std: cov[k * m + k].max(0.0).sqrt() / f,
-        });
-    }
-    let mut correlations = Vec::new();
+    cov
+}
+
+/// The pairs whose correlation exceeds `threshold` in magnitude: (a, b, ρ).
+fn correlations(cov: &[f64], params: &[ParamId], threshold: f64) -> Vec<(String, String, f64)> {
+    let m = params.len();
+    let mut out = Vec::new();
     for a in 0..m {
         for b in a + 1..m {
             let d = (cov[a * m + a] * cov[b * m + b]).sqrt();
             if d > 0.0 {
                 let r = cov[a * m + b] / d;
-                if r.abs() > opts.correlation_threshold {
-                    correlations.push((
+                if r.abs() > threshold {
+                    out.push((
                         params[a].name().to_string(),
                         params[b].name().to_string(),
                         r,
@@ -543,46 +845,69 @@ pub fn identify(
             }
         }
     }
-    let norms: Vec<f64> = residuals.iter().map(|r| r.norm()).collect();
-    let rms_mm = (norms.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    let max_mm = norms.iter().copied().fold(0.0, f64::max);
-    Ok(Identification {
-        model,
-        estimates,
-        iterations,
-        converged,
-        residuals,
-        rms_mm,
-        max_mm,
-        sigma_factor: var.sqrt(),
-        observability: Observability::from_singular_values(&svd.s, n),
-        singular_values: svd.s.clone(),
-        truncated,
-        correlations,
-        cost_history,
-    })
+    out
 }
 
-/// Refuse (or, with `truncate`, record) unobservable directions; returns their indices.
+/// Identify `params` of `start` from `obs`: validate the options
+/// ([`IdentifyOptions::validate`]) and the observations, iterate Gauss–Newton, and give
+/// the statistics at the solution. Undetermined data are refused (module docs).
+pub fn identify(
+    start: &RobotModel,
+    obs: &[Observation],
+    params: &[ParamId],
+    opts: &IdentifyOptions,
+) -> Result<Identification> {
+    opts.validate(params)?;
+    check_observations(obs, params.len())?;
+    let mut solver = Solver::new(start, obs, params, opts);
+    let fit = solver.gauss_newton(start)?;
+    solver.statistics(start, fit)
+}
+
+/// Refuse (or, with `truncate`, record in `truncated`) undetermined directions; returns
+/// their indices.
 fn rank_check(
     svd: &ScaledSvd,
     params: &[ParamId],
     opts: &IdentifyOptions,
     truncated: &mut Vec<Vec<String>>,
-    record: bool,
 ) -> Result<Vec<usize>> {
-    let null = null_directions(svd, opts.rank_tolerance);
+    let null = null_directions(svd, opts);
     if null.is_empty() && svd.dead.is_empty() {
         return Ok(null);
     }
+    let names = undetermined_names(svd, params, &null);
+    if !opts.truncate {
+        let mut flat: Vec<String> = Vec::new();
+        for n in names.into_iter().flatten() {
+            if !flat.contains(&n) {
+                flat.push(n);
+            }
+        }
+        return Err(CoreError::RankDeficient {
+            unidentifiable: flat,
+        });
+    }
+    // Every direction dropped on the way is listed, once (a direction near the bound
+    // may be dropped at one linearisation and not at another).
+    for d in names {
+        if !truncated.contains(&d) {
+            truncated.push(d);
+        }
+    }
+    Ok(null)
+}
+
+/// The parameters of each undetermined direction: dead columns first, then the `null`
+/// directions; directions over the same parameters (several dropped directions of one
+/// group) once.
+fn undetermined_names(svd: &ScaledSvd, params: &[ParamId], null: &[usize]) -> Vec<Vec<String>> {
     let mut names: Vec<Vec<String>> = svd
         .dead
         .iter()
         .map(|&k| vec![params[k].name().to_string()])
         .collect();
-    // Directions over the same parameters (several dropped directions of one group) are
-    // reported once.
-    for &c in &null {
+    for &c in null {
         let d = direction_names(svd, params, c);
         let mut key = d.clone();
         key.sort();
@@ -595,23 +920,7 @@ fn rank_check(
             names.push(d);
         }
     }
-    if !opts.truncate {
-        let mut flat: Vec<String> = Vec::new();
-        for d in names {
-            for n in d {
-                if !flat.contains(&n) {
-                    flat.push(n);
-                }
-            }
-        }
-        return Err(CoreError::RankDeficient {
-            unidentifiable: flat,
-        });
-    }
-    if record {
-        *truncated = names;
-    }
-    Ok(null)
+    names
 }
 
 #[cfg(test)]
