@@ -19,10 +19,11 @@ use serde::Serialize;
 use serde_json::Value;
 use trical_core::validate::{ErrorStats, position_errors, stats};
 use trical_io::IoError;
+use trical_io::calibration::{self, Calibration, Inputs, calibrate};
 use trical_io::report::ResidualStats;
 
 use crate::exit;
-use crate::identify::{Calibration, Inputs, Settings, calibrate};
+use crate::identify::{Settings, pipeline_error};
 
 /// The nominal model of a robot folder.
 pub const ROBOT: &str = "robot.toml";
@@ -135,7 +136,7 @@ fn remove_stale(out_dir: &Path) -> anyhow::Result<()> {
 }
 
 /// Identify one robot folder and write its files into `out_dir`.
-fn one_robot(folder: &Path, out_dir: &Path, s: &Settings) -> anyhow::Result<Done> {
+fn one_robot(folder: &Path, out_dir: &Path, s: &calibration::Settings) -> anyhow::Result<Done> {
     remove_stale(out_dir)?;
     let file = |name: &str| Some(folder.join(name)).filter(|p| p.exists());
     let Some(robot) = file(ROBOT) else {
@@ -172,7 +173,7 @@ fn one_robot(folder: &Path, out_dir: &Path, s: &Settings) -> anyhow::Result<Done
         measurements: measurements.as_deref(),
         points: points.as_deref(),
     };
-    let cal = calibrate(inputs, s)?;
+    let cal = calibrate(inputs, s).map_err(pipeline_error)?;
     std::fs::create_dir_all(out_dir).map_err(write_err(out_dir))?;
     let (model, report) = (out_dir.join(CALIBRATED), out_dir.join(REPORT));
     cal.write(&model, Some(&report))?;
@@ -180,7 +181,7 @@ fn one_robot(folder: &Path, out_dir: &Path, s: &Settings) -> anyhow::Result<Done
     let validation = match validation_points {
         Some(pts) => {
             let e_nom = stats(&position_errors(&cal.nominal, &pts));
-            let e_cal = stats(&position_errors(&cal.model, &pts));
+            let e_cal = stats(&position_errors(cal.model(), &pts));
             let path = out_dir.join(VALIDATION_JSON);
             let doc = validation_json(&e_nom, &e_cal);
             trical_io::write_atomic(&path, serde_json::to_string_pretty(&doc)?.as_bytes())?;
@@ -353,6 +354,11 @@ pub fn run(
         std::fs::read_dir(dir).map_err(read_err(dir))?;
         anyhow::bail!("{}: --batch needs a folder", dir.display());
     }
+    let bound = bound
+        .map(calibration::check_bound_mm)
+        .transpose()
+        .map_err(pipeline_error)?;
+    let settings = s.pipeline()?;
     std::fs::create_dir_all(out).map_err(write_err(out))?;
     let folders = robot_folders(dir, out)?;
     if folders.is_empty() {
@@ -364,7 +370,7 @@ pub fn run(
     let mut robots = Vec::with_capacity(folders.len());
     for (k, (name, folder)) in folders.iter().enumerate() {
         log::info!("[{}/{}] {name}", k + 1, folders.len());
-        let result = one_robot(folder, &out.join(name), s);
+        let result = one_robot(folder, &out.join(name), &settings);
         robots.push(line(name, folder, result, bound));
     }
     let count = |st: &str| robots.iter().filter(|r| r.status == st).count();

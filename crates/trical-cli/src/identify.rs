@@ -2,19 +2,17 @@
 //! point measurements; write the calibrated model and the report. With `--batch DIR`,
 //! the same for every robot folder of DIR (see `batch`).
 //!
-//! The single-robot path is split into reading the inputs and identifying
-//! ([`calibrate`]), writing ([`Calibration::write`]) and printing, so the batch runs
-//! exactly the code a single `trical identify` runs.
+//! This file only parses the flags and prints: reading, identifying, the report and the
+//! files are io's calibration pipeline ([`trical_io::calibration`]), which the batch and
+//! Python run too.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
-use trical_core::observation::{
-    DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
-};
-use trical_core::{IdentifyOptions, ParamId, RobotModel, identify};
-use trical_io::report::Report;
+use anyhow::bail;
+use trical_core::IdentifyOptions;
+use trical_core::observation::{DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM};
+use trical_io::calibration::{self, Calibration, CalibrationError, Inputs, calibrate};
 
 use crate::exit;
 
@@ -53,7 +51,7 @@ pub struct IdentifyArgs {
     batch: Option<PathBuf>,
     /// Exit status 2 when a robot's residual RMS (or, with validation points, the
     /// calibrated model's mean validation error) is above this, mm.
-    #[arg(long, value_name = "MM", value_parser = parse_bound)]
+    #[arg(long, value_name = "MM")]
     fail_above: Option<f64>,
     #[command(flatten)]
     settings: Settings,
@@ -78,136 +76,63 @@ pub struct Settings {
     /// Maximum Gauss–Newton iterations.
     #[arg(long, default_value_t = 50)]
     max_iterations: usize,
-    /// Relative singular value below which a direction counts as unobservable.
+    /// Relative (physically scaled) singular value below which a direction counts as
+    /// unobservable.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
+    /// Largest a-priori σ a parameter direction may have, mm at the arm's reach (lengths
+    /// in mm, angles × the arm length); beyond it the data are refused (or, with
+    /// --truncate, the direction is dropped).
+    #[arg(long, value_name = "MM", default_value_t = 1.0)]
+    max_std_mm: f64,
 }
 
-fn parse_bound(text: &str) -> Result<f64, String> {
-    match text.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(format!("`{text}` is not a finite number of mm ≥ 0")),
-    }
-}
-
-/// The input files of one identification.
-#[derive(Debug, Clone, Copy)]
-pub struct Inputs<'a> {
-    /// Starting (nominal) model.
-    pub robot: &'a Path,
-    /// Ball centres (needed with `measurements`).
-    pub artifact: Option<&'a Path>,
-    /// TriCal ball measurements.
-    pub measurements: Option<&'a Path>,
-    /// Tracker points used as identification input.
-    pub points: Option<&'a Path>,
-}
-
-/// A finished identification: the calibrated model and its report.
-#[derive(Debug)]
-pub struct Calibration {
-    /// The starting model, as read.
-    pub nominal: RobotModel,
-    /// The calibrated model.
-    pub model: RobotModel,
-    /// The report (docs/formats.md).
-    pub report: Report,
-    /// The parameters identified.
-    pub params: Vec<ParamId>,
-}
-
-/// Read the inputs and identify. Errors name the file they come from.
-pub fn calibrate(inputs: Inputs<'_>, s: &Settings) -> anyhow::Result<Calibration> {
-    let nominal = trical_io::read_robot(inputs.robot)?;
-    let mut obs = Vec::new();
-    if let Some(m) = inputs.measurements {
-        let Some(art) = inputs.artifact else {
-            bail!("--measurements needs --artifact (the ball centres)");
+impl Settings {
+    /// The pipeline's settings from the flags (names parsed; every value is judged by
+    /// the pipeline and core).
+    pub fn pipeline(&self) -> anyhow::Result<calibration::Settings> {
+        let parameters = match &self.parameters {
+            Some(names) => Some(calibration::parse_parameters(names)?),
+            None => None,
         };
-        let artifact = trical_io::read_artifact(art)?;
-        let meas = trical_io::measurements::read_ball_csv(m)?;
-        obs.extend(
-            ball_observations(&artifact, &meas, s.sigma_ball_mm)
-                .with_context(|| format!("{}", m.display()))?,
-        );
+        Ok(calibration::Settings {
+            sigma_ball_mm: self.sigma_ball_mm,
+            sigma_point_mm: self.sigma_point_mm,
+            parameters,
+            options: IdentifyOptions {
+                max_iterations: self.max_iterations,
+                rank_tolerance: self.rank_tolerance,
+                max_std_mm: self.max_std_mm,
+                truncate: self.truncate,
+                ..IdentifyOptions::default()
+            },
+        })
     }
-    if let Some(p) = inputs.points {
-        let pts = trical_io::measurements::read_point_csv(p)?;
-        obs.extend(
-            point_observations(&pts, s.sigma_point_mm)
-                .with_context(|| format!("{}", p.display()))?,
-        );
-    }
-    if obs.is_empty() {
-        bail!("nothing to identify from: give --measurements (with --artifact) and/or --points");
-    }
-    let params: Vec<ParamId> = match &s.parameters {
-        Some(names) => names
-            .iter()
-            .map(|n| ParamId::parse(n.trim()))
-            .collect::<Result<_, _>>()?,
-        None => nominal.identified_parameters(),
-    };
-    let opts = IdentifyOptions {
-        max_iterations: s.max_iterations,
-        rank_tolerance: s.rank_tolerance,
-        truncate: s.truncate,
-        ..IdentifyOptions::default()
-    };
-    log::debug!(
-        "{}: {} observations, identifying {} parameters",
-        inputs.robot.display(),
-        obs.len(),
-        params.len()
-    );
-    let result = identify(&nominal, &obs, &params, &opts)?;
-    let report = Report::new(&result, &obs);
-    Ok(Calibration {
-        nominal,
-        model: result.model,
-        report,
-        params,
-    })
 }
 
-impl Calibration {
-    /// The calibrated TOML: the model with two comment lines saying how it was made.
-    pub fn toml(&self) -> String {
-        let header = format!(
-            "# Calibrated by trical {} (`trical identify`) from {} ball and {} point measurements;\n\
-             # residual RMS {:.4} mm, max {:.4} mm. Identified: {}.\n",
-            env!("CARGO_PKG_VERSION"),
-            self.report.n_ball,
-            self.report.n_point,
-            self.report.residual_mm.rms,
-            self.report.residual_mm.max,
-            self.params
-                .iter()
-                .map(|p| p.name())
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
-        format!("{header}{}", self.model.to_toml_string())
-    }
-
-    /// Write the calibrated model and (if asked) the report, each whole or not at all.
-    pub fn write(&self, model: &Path, report: Option<&Path>) -> anyhow::Result<()> {
-        trical_io::write_atomic(model, self.toml().as_bytes())?;
-        if let Some(r) = report {
-            trical_io::write_atomic(r, self.report.to_json().as_bytes())?;
+/// A pipeline error for `main`: file errors as themselves (so that the exit status sees
+/// them), the rest with the flags that fix them.
+pub fn pipeline_error(e: CalibrationError) -> anyhow::Error {
+    match e {
+        CalibrationError::Io(io) => io.into(),
+        CalibrationError::NoMeasurements => {
+            anyhow::anyhow!("{e}: give --measurements (with --artifact) and/or --points")
         }
-        Ok(())
+        CalibrationError::NoArtifact => anyhow::anyhow!("{e}: --measurements needs --artifact"),
+        other => other.into(),
     }
+}
 
-    /// The text summary of `trical identify`.
-    pub fn text(&self, out_path: &Path) -> String {
-        let report = &self.report;
+/// The text summary of `trical identify`.
+pub fn text(cal: &Calibration, out_path: &Path) -> String {
+    {
+        let report = &cal.report;
         let mut t = String::new();
         // Writing to a String cannot fail.
         let _ = writeln!(
             t,
             "identified {} parameters from {} ball + {} point measurements: {} after {} iterations",
-            self.params.len(),
+            cal.params.len(),
             report.n_ball,
             report.n_point,
             if report.converged {
@@ -277,7 +202,12 @@ pub fn run(a: &IdentifyArgs, json: bool) -> anyhow::Result<()> {
         measurements: a.measurements.as_deref(),
         points: a.points.as_deref(),
     };
-    let cal = calibrate(inputs, &a.settings)?;
+    let bound = a
+        .fail_above
+        .map(calibration::check_bound_mm)
+        .transpose()
+        .map_err(pipeline_error)?;
+    let cal = calibrate(inputs, &a.settings.pipeline()?).map_err(pipeline_error)?;
     cal.write(out, a.report.as_deref())?;
     log::info!(
         "calibrated model written to {}{}",
@@ -289,9 +219,9 @@ pub fn run(a: &IdentifyArgs, json: bool) -> anyhow::Result<()> {
     if json {
         crate::output::text(&cal.report.to_json())?;
     } else {
-        crate::output::text(&cal.text(out))?;
+        crate::output::text(&text(&cal, out))?;
     }
-    if let Some(bound) = a.fail_above {
+    if let Some(bound) = bound {
         let rms = cal.report.residual_mm.rms;
         if rms > bound {
             return Err(exit::Coded {

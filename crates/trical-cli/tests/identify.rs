@@ -224,3 +224,102 @@ fn an_unobservable_parameter_is_named_unless_truncation_is_asked_for() {
         "{out}"
     );
 }
+
+#[test]
+fn one_ball_and_eleven_poses_are_refused_naming_the_base_unless_truncated() {
+    let dir = tempfile::tempdir().unwrap();
+    // The thesis artifact with ball 3 only.
+    let text = std::fs::read_to_string(data("artifacts/thesis-4ball.toml")).unwrap();
+    let blocks: Vec<&str> = text.split("[[balls]]").collect();
+    let one = format!("{}[[balls]]{}", blocks[0], blocks[3]);
+    assert!(one.contains("id = 3") && !one.contains("id = 1"), "{one}");
+    let art = dir.path().join("one-ball.toml");
+    std::fs::write(&art, one).unwrap();
+    let m = dir.path().join("m.csv");
+    let cal = dir.path().join("cal.toml");
+    let truth = data("robots/kr6-r700-sixx-thesis.toml");
+    let (code, _, err) = trical(&[
+        "simulate",
+        "balls",
+        "--truth",
+        s(&truth),
+        "--artifact",
+        s(&art),
+        "--per-ball",
+        "11",
+        "--seed",
+        "3",
+        "--out",
+        s(&m),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let nominal = data("robots/kr6-r700-sixx.toml");
+    let args = [
+        "identify",
+        "--robot",
+        s(&nominal),
+        "--artifact",
+        s(&art),
+        "--measurements",
+        s(&m),
+        "--out",
+        s(&cal),
+    ];
+    // One ball cannot tell the base's position from the arm's lengths (σ of tens of mm,
+    // crates/trical-core/tests/identify.rs computes it by finite differences).
+    let (code, _, err) = trical(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("rank-deficient") && err.contains("base_y"),
+        "{err}"
+    );
+    assert!(!cal.exists());
+    let mut t = args.to_vec();
+    t.push("--truncate");
+    let (code, out, err) = trical(&t);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("TRUNCATED SVD") && out.contains("base_y"),
+        "{out}"
+    );
+}
+
+#[test]
+fn options_are_judged_by_core_with_their_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("m.csv");
+    let cal = dir.path().join("cal.toml");
+    let truth = data("robots/kr6-r700-sixx-thesis.toml");
+    let art = data("artifacts/thesis-4ball.toml");
+    let (code, _, err) = trical(&[
+        "simulate",
+        "balls",
+        "--truth",
+        s(&truth),
+        "--artifact",
+        s(&art),
+        "--noise-free",
+        "--out",
+        s(&m),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for (extra, words) in [
+        (&["--max-iterations", "0"][..], "max_iterations"),
+        (
+            &["--parameters", "a2,d4,a2"][..],
+            "parameter `a2` listed twice",
+        ),
+        (&["--rank-tolerance", "2"][..], "rank_tolerance"),
+        (&["--max-std-mm", "0"][..], "max_std_mm"),
+        (
+            &["--sigma-ball-mm=-1"][..],
+            "sigma of the ball measurements",
+        ),
+        (&["--fail-above", "inf"][..], "residual bound"),
+    ] {
+        let (code, _, err) = identify_balls(&m, &cal, extra);
+        assert_eq!(code, 1, "{extra:?}: {err}");
+        assert!(err.contains(words), "{extra:?}: {err}");
+        assert!(!cal.exists(), "{extra:?}");
+    }
+}

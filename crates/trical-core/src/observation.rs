@@ -80,12 +80,27 @@ fn check_finite(what: &str, k: usize, v: &[f64]) -> Result<()> {
     }
 }
 
-/// Observations of ball measurements on an artifact (ball ids resolved).
+/// Refuse a σ that is not a finite positive number of mm (a zero σ would weigh its
+/// equations infinitely, a negative or NaN one would make the cost meaningless).
+fn check_sigma(what: &str, sigma_mm: f64) -> Result<f64> {
+    if sigma_mm.is_finite() && sigma_mm > 0.0 {
+        Ok(sigma_mm)
+    } else {
+        Err(CoreError::InvalidOption {
+            name: format!("sigma of the {what}"),
+            reason: format!("{sigma_mm} is not a finite number of mm > 0"),
+        })
+    }
+}
+
+/// Observations of ball measurements on an artifact (ball ids resolved), each equation
+/// weighted by 1/`sigma_mm` (a finite positive number of mm).
 pub fn ball_observations(
     artifact: &Artifact,
     meas: &[BallMeasurement],
     sigma_mm: f64,
 ) -> Result<Vec<Observation>> {
+    let sigma_mm = check_sigma("ball measurements", sigma_mm)?;
     meas.iter()
         .enumerate()
         .map(|(k, m)| {
@@ -103,8 +118,9 @@ pub fn ball_observations(
         .collect()
 }
 
-/// Observations of 3-D point measurements.
+/// Observations of 3-D point measurements, weighted by 1/`sigma_mm` (finite, > 0).
 pub fn point_observations(meas: &[PointMeasurement], sigma_mm: f64) -> Result<Vec<Observation>> {
+    let sigma_mm = check_sigma("point measurements", sigma_mm)?;
     meas.iter()
         .enumerate()
         .map(|(k, m)| {

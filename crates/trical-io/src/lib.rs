@@ -4,6 +4,7 @@
 //! not at all. The cell drivers (Sylvac indicators, KUKAVARPROXY, the campaign runner and
 //! the simulated cell) will live here too.
 
+pub mod calibration;
 pub mod campaign;
 pub mod cell;
 pub mod centering;
