@@ -557,6 +557,7 @@ def identify(
     truncate: bool = False,
     max_iterations: int = 50,
     rank_tolerance: float = 1e-8,
+    max_std_mm: float = 1.0,
 ) -> IdentifyResult:
     """Identify the parameters of ``robot`` (the starting model, e.g. the nominal one)
     from TriCal ball ``measurements`` on ``artifact`` and/or tracker ``points``:
@@ -578,15 +579,19 @@ def identify(
     :param truncate: drop undetermined directions (minimum-norm, truncated-SVD
         solution; see :attr:`IdentifyResult.truncated`) instead of raising.
     :param max_iterations: the most Gauss–Newton iterations.
-    :param rank_tolerance: scaled singular values below this × the largest are
-        undetermined directions.
+    :param rank_tolerance: physically scaled singular values below this × the largest
+        are undetermined directions.
+    :param max_std_mm: a direction whose a-priori σ exceeds this (mm at the arm's
+        reach: lengths in mm, angles × the arm's length, compliances × the arm's length
+        × the joint's typical torque) is undetermined too.
     :raises TypeError: no measurements at all, or ball measurements without an artifact.
-    :raises ValueError: a non-positive σ, a rank tolerance outside [0, 1), a parameter
-        listed twice.
+    :raises ValueError: a parameter listed twice.
     :raises ModelError: an unknown parameter name.
     :raises MeasurementError: a measurement names a ball the artifact does not have.
-    :raises IdentificationError: too few measurements (3 equations each) for the
-        parameters, or parameters the data do not determine (named in the message).
+    :raises IdentificationError: an invalid option (a non-positive σ,
+        ``max_iterations=0``, a tolerance out of range), too few measurements (3
+        equations each) for the parameters, or parameters the data do not determine
+        (named in the message).
     """
 
 def simulate_true_robot(

@@ -237,7 +237,8 @@ def test_tcp_on_the_axis_of_joint_6_is_refused_naming_theta6(
     res = trical.identify(nominal6, artifact, meas, truncate=True)
     assert res.truncated[0] == ["theta6"]
     assert res.report["truncated"] == res.truncated
-    assert res.rms_mm < 1e-6
+    # Left unsolved: the directions determined worse than 1 mm, far below the 0.01 mm σ.
+    assert res.rms_mm < 1e-3
     assert res.robot.get("theta6") == nominal6.get("theta6")
 
 
@@ -268,14 +269,21 @@ def test_bad_arguments(
         trical.identify(nominal, artifact)
     with pytest.raises(TypeError, match="artifact"):
         trical.identify(nominal, measurements=meas80)
+    # Options are judged by core (IdentifyOptions::validate and the observation
+    # builders), with the names core gives them: the same words as `trical identify`.
     for sigma in (0.0, -1.0, math.nan, math.inf):
-        with pytest.raises(ValueError, match="sigma_ball_mm"):
+        with pytest.raises(trical.IdentificationError, match="sigma of the ball measurements"):
             trical.identify(nominal, artifact, meas80, sigma_ball_mm=sigma)
-    with pytest.raises(ValueError, match="rank_tolerance"):
+    with pytest.raises(trical.IdentificationError, match="rank_tolerance"):
         trical.identify(nominal, artifact, meas80, rank_tolerance=-1.0)
+    # Zero iterations would return the nominal model as if calibrated.
+    with pytest.raises(trical.IdentificationError, match="max_iterations"):
+        trical.identify(nominal, artifact, meas80, max_iterations=0)
+    with pytest.raises(trical.IdentificationError, match="max_std_mm"):
+        trical.identify(nominal, artifact, meas80, max_std_mm=0.0)
     with pytest.raises(trical.ModelError, match="unknown parameter `a9`"):
         trical.identify(nominal, artifact, meas80, parameters=["a2", "a9"])
-    with pytest.raises(ValueError, match="twice"):
+    with pytest.raises(ValueError, match="parameter `a2` listed twice"):
         trical.identify(nominal, artifact, meas80, parameters=["a2", "a2"])
     with pytest.raises(TypeError, match="single str"):
         trical.identify(nominal, artifact, meas80, parameters="a2")
@@ -341,3 +349,37 @@ def test_reported_std_matches_the_monte_carlo_spread(
     ratio = np.sqrt(sum_sq / runs)
     bad = {n: round(float(v), 3) for n, v in zip(names, ratio) if not 0.7 <= v <= 1.35}
     assert not bad, f"RMS of error/std outside [0.7, 1.35]: {bad}"
+
+
+def test_one_ball_and_eleven_poses_are_refused_naming_the_base(
+    nominal: trical.Robot, truth: trical.Robot, nominal_path: Path, artifact_path: Path
+) -> None:
+    """One ball cannot tell the base's position from the arm's lengths: the a-priori σ of
+    base_y, from a central-difference Jacobian of this suite's own numpy chain
+    (crosscheck.mdh_points) over the geometric parameters, is tens of mm — a lower bound
+    of its σ among all 31 (more parameters only widen it) — and identify refuses naming
+    it."""
+    blocks = artifact_path.read_text().split("[[balls]]")
+    assert "id = 3" in blocks[3]
+    one = trical.Artifact.from_toml_str(blocks[0] + "[[balls]]" + blocks[3])
+    meas = trical.simulate.ball_measurements(truth, one, 11, seed=3)
+    params = model_parameters(load_toml(nominal_path))
+    names = [n for n in nominal.identified_parameter_names() if n not in COMPLIANCES]
+    q, r = meas.q_deg, meas.r_mm
+
+    def column(n: str) -> np.ndarray:
+        h = 1e-4
+        up, down = dict(params), dict(params)
+        up[n] += h
+        down[n] -= h
+        return (mdh_points(up, q, r) - mdh_points(down, q, r)).reshape(-1) / (2 * h) / 0.01
+
+    j = np.column_stack([column(n) for n in names])
+    cov = np.linalg.pinv(j.T @ j)
+    k = names.index("base_y")
+    assert math.sqrt(cov[k, k]) > 10.0, math.sqrt(cov[k, k])
+    with pytest.raises(trical.IdentificationError, match="base_y") as e:
+        trical.identify(nominal, one, meas)
+    assert "rank-deficient" in str(e.value)
+    res = trical.identify(nominal, one, meas, truncate=True)
+    assert any("base_y" in d for d in res.truncated)

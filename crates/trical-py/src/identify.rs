@@ -6,12 +6,11 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use trical_core::observation::{ball_observations, point_observations};
-use trical_core::{Identification, IdentifyOptions, Observation, ParamId, RobotModel, identify};
-use trical_io::report::Report;
+use trical_core::{Identification, IdentifyOptions, ParamId, RobotModel};
+use trical_io::calibration::{self, CalibrationError, Data, Settings};
 
 use crate::artifact::Artifact;
-use crate::errors::core_err;
+use crate::errors::{core_err, io_err};
 use crate::measurements::{Measurements, Points};
 use crate::observability::observability_dict;
 use crate::robot::Robot;
@@ -42,13 +41,12 @@ pub(crate) fn parameter_ids(
         let name: String = item.extract().map_err(|_| {
             PyTypeError::new_err(format!("parameters: names must be str, got {item}"))
         })?;
-        let id = ParamId::parse(&name).map_err(core_err)?;
-        if ids.contains(&id) {
-            return Err(PyValueError::new_err(format!(
-                "parameters: `{name}` is listed twice"
-            )));
-        }
-        ids.push(id);
+        ids.push(ParamId::parse(&name).map_err(core_err)?);
+    }
+    // A name listed twice is a mistake of the call: core's rule, Python's ValueError.
+    if ids.len() > 1 {
+        trical_core::identify::check_parameter_list(&ids)
+            .map_err(|e| PyValueError::new_err(format!("parameters: {e}")))?;
     }
     Ok(ids)
 }
@@ -58,13 +56,20 @@ pub(crate) fn parameter_ids(
 const _: () = assert!(trical_core::observation::DEFAULT_SIGMA_BALL_MM == 0.01);
 const _: () = assert!(trical_core::observation::DEFAULT_SIGMA_POINT_MM == 0.015);
 
-fn positive(what: &str, v: f64) -> PyResult<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{what}: {v} is not a positive number"
-        )))
+/// The Python exception of a pipeline error: no measurements, or ball measurements
+/// without their artifact, are mistakes of the call (TypeError, naming the arguments).
+fn pipeline_err(e: CalibrationError) -> PyErr {
+    match e {
+        CalibrationError::NoMeasurements => PyTypeError::new_err(
+            "identify: no measurements: pass ball `measurements` (with their `artifact`) \
+             and/or tracker `points`",
+        ),
+        CalibrationError::NoArtifact => PyTypeError::new_err(
+            "identify: ball measurements need the artifact they were taken on: pass \
+             `artifact`",
+        ),
+        CalibrationError::Io(io) => io_err(io),
+        CalibrationError::Core { source, .. } => core_err(source),
     }
 }
 
@@ -261,18 +266,21 @@ impl IdentifyResult {
 /// Each measurement gives three equations `target = T_world_tcp(q) · r` weighted by
 /// 1/σ (`sigma_ball_mm`, `sigma_point_mm`, mm). `parameters`: names to identify (default:
 /// the model's `[identify]` list, the thesis' 31). A direction the data do not determine
-/// (scaled singular value below `rank_tolerance` × the largest) raises
-/// IdentificationError naming its parameters, unless `truncate` asks for the
-/// minimum-norm (truncated SVD) solution.
+/// — physically scaled singular value below `rank_tolerance` × the largest, or an
+/// a-priori σ above `max_std_mm` (mm at the arm's reach: lengths in mm, angles times the
+/// arm's length) — raises IdentificationError naming its parameters, unless `truncate`
+/// asks for the truncated-SVD solution without those directions. The same pipeline as
+/// `trical identify` (trical_io::calibration), entered with the data in memory.
 ///
 /// Raises TypeError without measurements, or with ball measurements but no artifact;
-/// ValueError for a non-positive σ or tolerance or a parameter listed twice; ModelError
-/// for an unknown parameter name; MeasurementError for a ball the artifact lacks;
-/// IdentificationError for too few measurements or undetermined parameters.
+/// ValueError for a parameter listed twice; ModelError for an unknown parameter name;
+/// MeasurementError for a ball the artifact lacks; IdentificationError for an invalid
+/// option (a non-positive σ, `max_iterations=0`, a tolerance out of range: judged by
+/// core, named as core names them), too few measurements or undetermined parameters.
 #[pyfunction(name = "identify")]
 #[pyo3(signature = (robot, artifact=None, measurements=None, points=None, *,
     parameters=None, sigma_ball_mm=0.01, sigma_point_mm=0.015, truncate=false,
-    max_iterations=50, rank_tolerance=1e-8))]
+    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_py(
     py: Python<'_>,
@@ -286,49 +294,35 @@ pub fn identify_py(
     truncate: bool,
     max_iterations: usize,
     rank_tolerance: f64,
+    max_std_mm: f64,
 ) -> PyResult<IdentifyResult> {
-    let start = robot.get().model().clone();
-    if measurements.is_none() && points.is_none() {
-        return Err(PyTypeError::new_err(
-            "identify: no measurements: pass ball `measurements` (with their `artifact`) \
-             and/or tracker `points`",
-        ));
-    }
-    let mut obs: Vec<Observation> = Vec::new();
-    if let Some(m) = measurements {
-        let Some(a) = artifact else {
-            return Err(PyTypeError::new_err(
-                "identify: ball measurements need the artifact they were taken on: pass \
-                 `artifact`",
-            ));
-        };
-        let sigma = positive("sigma_ball_mm", sigma_ball_mm)?;
-        obs = ball_observations(a.get().inner(), m.get().inner(), sigma).map_err(core_err)?;
-    }
-    if let Some(p) = points {
-        let sigma = positive("sigma_point_mm", sigma_point_mm)?;
-        obs.extend(point_observations(p.get().inner(), sigma).map_err(core_err)?);
-    }
-    if !(rank_tolerance.is_finite() && (0.0..1.0).contains(&rank_tolerance)) {
-        return Err(PyValueError::new_err(format!(
-            "rank_tolerance: {rank_tolerance} is not a number in [0, 1)"
-        )));
-    }
-    let ids = parameter_ids(&start, parameters)?;
-    let opts = IdentifyOptions {
-        max_iterations,
-        rank_tolerance,
-        truncate,
-        ..IdentifyOptions::default()
+    let start = robot.get().model();
+    // Enter the pipeline after its read step: the data are in memory already.
+    let data = Data {
+        nominal: start,
+        artifact: artifact.map(|a| a.get().inner()),
+        balls: measurements.map_or(&[][..], |m| m.get().inner()),
+        points: points.map_or(&[][..], |p| p.get().inner()),
+        ball_file: None,
+        point_file: None,
     };
-    let (id, report_json) = py
-        .detach(|| {
-            identify(&start, &obs, &ids, &opts).map(|id| {
-                let json = Report::new(&id, &obs).to_json();
-                (id, json)
-            })
-        })
-        .map_err(core_err)?;
+    let settings = Settings {
+        sigma_ball_mm,
+        sigma_point_mm,
+        parameters: Some(parameter_ids(start, parameters)?),
+        options: IdentifyOptions {
+            max_iterations,
+            rank_tolerance,
+            max_std_mm,
+            truncate,
+            ..IdentifyOptions::default()
+        },
+    };
+    let cal = py
+        .detach(|| calibration::calibrate_data(&data, &settings))
+        .map_err(pipeline_err)?;
+    let report_json = cal.report.to_json();
+    let id = cal.identification;
     let robot = Py::new(py, Robot::from_model(id.model.clone()))?;
     Ok(IdentifyResult {
         robot,
