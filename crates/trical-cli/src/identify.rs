@@ -125,66 +125,64 @@ pub fn pipeline_error(e: CalibrationError) -> anyhow::Error {
 
 /// The text summary of `trical identify`.
 pub fn text(cal: &Calibration, out_path: &Path) -> String {
-    {
-        let report = &cal.report;
-        let mut t = String::new();
-        // Writing to a String cannot fail.
+    let report = &cal.report;
+    let mut t = String::new();
+    // Writing to a String cannot fail.
+    let _ = writeln!(
+        t,
+        "identified {} parameters from {} ball + {} point measurements: {} after {} iterations",
+        cal.params.len(),
+        report.n_ball,
+        report.n_point,
+        if report.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        report.iterations
+    );
+    let _ = writeln!(
+        t,
+        "residual RMS {:.4} mm, max {:.4} mm; sigma factor {:.3}; O1 {:.4e}",
+        report.residual_mm.rms,
+        report.residual_mm.max,
+        report.sigma_factor,
+        report.observability.O1
+    );
+    if !report.truncated.is_empty() {
         let _ = writeln!(
             t,
-            "identified {} parameters from {} ball + {} point measurements: {} after {} iterations",
-            cal.params.len(),
-            report.n_ball,
-            report.n_point,
-            if report.converged {
-                "converged"
-            } else {
-                "NOT converged"
-            },
-            report.iterations
+            "TRUNCATED SVD: these directions were not determined by the data and were left as they were:"
         );
-        let _ = writeln!(
-            t,
-            "residual RMS {:.4} mm, max {:.4} mm; sigma factor {:.3}; O1 {:.4e}",
-            report.residual_mm.rms,
-            report.residual_mm.max,
-            report.sigma_factor,
-            report.observability.O1
-        );
-        if !report.truncated.is_empty() {
-            let _ = writeln!(
-                t,
-                "TRUNCATED SVD: these directions were not determined by the data and were left as they were:"
-            );
-            for d in &report.truncated {
-                let _ = writeln!(t, "  {}", d.join(" + "));
-            }
+        for d in &report.truncated {
+            let _ = writeln!(t, "  {}", d.join(" + "));
         }
-        let _ = writeln!(
-            t,
-            "{:<12} {:>7} {:>14} {:>14} {:>12}",
-            "parameter", "unit", "nominal", "identified", "std"
-        );
-        for p in &report.parameters {
-            let _ = writeln!(
-                t,
-                "{:<12} {:>7} {:>14.6} {:>14.6} {:>12.3e}",
-                p.name, p.unit, p.nominal, p.identified, p.std
-            );
-        }
-        for c in &report.correlations {
-            let _ = writeln!(t, "correlated: {} ~ {} (r = {:+.3})", c.a, c.b, c.r);
-        }
-        for g in &report.residuals_per_group {
-            let what = g.ball.map_or("points".to_string(), |b| format!("ball {b}"));
-            let _ = writeln!(
-                t,
-                "residuals {what:<8} n {:>3}  rms {:.4} mm  max {:.4} mm",
-                g.n, g.rms, g.max
-            );
-        }
-        let _ = writeln!(t, "calibrated model written to {}", out_path.display());
-        t
     }
+    let _ = writeln!(
+        t,
+        "{:<12} {:>7} {:>14} {:>14} {:>12}",
+        "parameter", "unit", "nominal", "identified", "std"
+    );
+    for p in &report.parameters {
+        let _ = writeln!(
+            t,
+            "{:<12} {:>7} {:>14.6} {:>14.6} {:>12.3e}",
+            p.name, p.unit, p.nominal, p.identified, p.std
+        );
+    }
+    for c in &report.correlations {
+        let _ = writeln!(t, "correlated: {} ~ {} (r = {:+.3})", c.a, c.b, c.r);
+    }
+    for g in &report.residuals_per_group {
+        let what = g.ball.map_or("points".to_string(), |b| format!("ball {b}"));
+        let _ = writeln!(
+            t,
+            "residuals {what:<8} n {:>3}  rms {:.4} mm  max {:.4} mm",
+            g.n, g.rms, g.max
+        );
+    }
+    let _ = writeln!(t, "calibrated model written to {}", out_path.display());
+    t
 }
 
 /// Run `trical identify`.

@@ -272,3 +272,93 @@ impl Calibration {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use trical_core::sim::{self, Noise, PoseSpread};
+
+    fn data_file(rel: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data")
+            .join(rel)
+    }
+
+    #[test]
+    fn files_and_memory_take_the_same_way_and_the_outputs_load_again() {
+        let dir = tempfile::tempdir().unwrap();
+        let (robot, art_path) = (
+            data_file("robots/kr6-r700-sixx.toml"),
+            data_file("artifacts/thesis-4ball.toml"),
+        );
+        let truth = read_robot(&data_file("robots/kr6-r700-sixx-thesis.toml")).unwrap();
+        let art = read_artifact(&art_path).unwrap();
+        let meas =
+            sim::ball_measurements(&truth, &art, 20, &PoseSpread::default(), &Noise::NONE, 1)
+                .unwrap();
+        let csv = dir.path().join("m.csv");
+        crate::measurements::write_ball_csv(&csv, &meas).unwrap();
+        let inputs = Inputs {
+            robot: &robot,
+            artifact: Some(&art_path),
+            measurements: Some(&csv),
+            points: None,
+        };
+        let s = Settings::default();
+        let from_files = calibrate(inputs, &s).unwrap();
+        let nominal = read_robot(&robot).unwrap();
+        let in_memory = calibrate_data(
+            &Data {
+                nominal: &nominal,
+                artifact: Some(&art),
+                balls: &from_files_balls(&csv),
+                points: &[],
+                ball_file: None,
+                point_file: None,
+            },
+            &s,
+        )
+        .unwrap();
+        assert_eq!(from_files.report, in_memory.report);
+        let (model, report) = (dir.path().join("cal.toml"), dir.path().join("r.json"));
+        from_files.write(&model, Some(&report)).unwrap();
+        let again = read_robot(&model).unwrap();
+        for p in &from_files.params {
+            assert_eq!(again.param(*p), from_files.model().param(*p), "{p}");
+        }
+        let json: Report =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        assert_eq!(json, from_files.report);
+    }
+
+    fn from_files_balls(csv: &Path) -> Vec<BallMeasurement> {
+        read_ball_csv(csv).unwrap()
+    }
+
+    #[test]
+    fn missing_inputs_and_bad_options_are_refused_before_identifying() {
+        let robot = data_file("robots/kr6-r700-sixx.toml");
+        let csv = data_file("robots/kr6-r700-sixx.toml");
+        let none = Inputs {
+            robot: &robot,
+            artifact: None,
+            measurements: None,
+            points: None,
+        };
+        let s = Settings::default();
+        assert!(matches!(
+            calibrate(none, &s),
+            Err(CalibrationError::NoMeasurements)
+        ));
+        let no_art = Inputs {
+            measurements: Some(&csv),
+            ..none
+        };
+        assert!(matches!(
+            calibrate(no_art, &s),
+            Err(CalibrationError::NoArtifact)
+        ));
+        assert!(check_bound_mm(f64::INFINITY).is_err());
+        assert_eq!(check_bound_mm(0.0).unwrap(), 0.0);
+    }
+}
