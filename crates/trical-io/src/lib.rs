@@ -7,6 +7,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 #![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
+pub mod calibration;
 pub mod campaign;
 pub mod campaign_identity;
 pub mod campaign_lock;
