@@ -319,7 +319,7 @@ pub fn campaign_err(e: trical_io::campaign::CampaignError) -> PyErr {
         e @ (CampaignError::Locked { .. }
         | CampaignError::AlreadyRecorded { .. }
         | CampaignError::NotACampaign { .. }
-        | CampaignError::Mismatch { .. }) => TricalIOError::new_err(e.to_string()),
+        | CampaignError::Mismatch { .. }) => trical_io_error(e.to_string()),
         e @ (CampaignError::UnknownBall { .. } | CampaignError::Settings(_)) => {
             pyo3::exceptions::PyValueError::new_err(e.to_string())
         }
