@@ -3,12 +3,17 @@
 //! CI scripts branch on the status, so the rule is one function, applied once in `main`:
 //! 3 when the machine failed us (a device, or the OS refusing to read or write a file
 //! that exists), 2 when a robot's calibration is not good enough (`--fail-above`), 1 for
-//! everything the user can fix in the input or the command line, 0 otherwise.
+//! everything the user can fix in the input or the command line — malformed content
+//! (a binary or non-UTF-8 file) included —, 130 when the user stopped it (Ctrl-C), 0
+//! otherwise. Devices and the cell setup report io's typed errors (`DeviceError`,
+//! `CellError`, `CampaignError`); nothing here parses a message.
 
 use std::io::ErrorKind;
 
 use trical_io::IoError;
 use trical_io::campaign::CampaignError;
+use trical_io::cell::CellError;
+use trical_io::devices::DeviceError;
 
 /// Success.
 pub const OK: u8 = 0;
@@ -19,6 +24,8 @@ pub const INPUT: u8 = 1;
 pub const BOUND: u8 = 2;
 /// A device failed, or the OS failed to read or write a file.
 pub const IO: u8 = 3;
+/// Stopped by the user (Ctrl-C; 128 + SIGINT, as a shell reports it).
+pub const STOPPED: u8 = 130;
 
 /// The severity order of the codes when several failures meet (a batch): I/O (3) over
 /// bound (2) over input (1) over ok (0). A failed bound is a verdict on a real robot
@@ -26,6 +33,7 @@ pub const IO: u8 = 3;
 /// failure says the verdicts themselves may be incomplete, so it wins over both.
 pub fn worst(a: u8, b: u8) -> u8 {
     let rank = |c: u8| match c {
+        STOPPED => 4,
         IO => 3,
         BOUND => 2,
         INPUT => 1,
@@ -52,11 +60,15 @@ impl std::fmt::Display for Coded {
 
 impl std::error::Error for Coded {}
 
-/// Whether an OS error is about the machine (3) rather than about the path the user gave
-/// (1): a file that does not exist, or an output that would overwrite a recorded
-/// campaign, is fixed by changing the command line.
+/// Whether an OS error is about the machine (3) rather than about the path or content the
+/// user gave (1): a file that does not exist, an output that would overwrite a recorded
+/// campaign, or content that is not text (`InvalidData`: a binary or non-UTF-8 file) is
+/// fixed by changing the command line or the file.
 fn os_failure(kind: ErrorKind) -> bool {
-    !matches!(kind, ErrorKind::NotFound | ErrorKind::AlreadyExists)
+    !matches!(
+        kind,
+        ErrorKind::NotFound | ErrorKind::AlreadyExists | ErrorKind::InvalidData
+    )
 }
 
 /// The exit status of a failed command.
@@ -65,14 +77,16 @@ pub fn code(e: &anyhow::Error) -> u8 {
     for c in e.chain() {
         let this = if let Some(x) = c.downcast_ref::<Coded>() {
             x.code
-        } else if c.downcast_ref::<crate::DeviceFailure>().is_some() {
-            IO
         } else if let Some(x) = c.downcast_ref::<CampaignError>() {
+            campaign_code(x)
+        } else if let Some(x) = c.downcast_ref::<CellError>() {
             match x {
-                CampaignError::Device { .. } | CampaignError::Centering { .. } => IO,
-                CampaignError::Io(io) => io_code(io),
-                CampaignError::Stopped { .. } => INPUT,
+                CellError::File(io) => io_code(io),
+                CellError::Device { .. } => IO,
+                CellError::NoCollision { .. } | CellError::Driver { .. } => INPUT,
             }
+        } else if c.downcast_ref::<DeviceError>().is_some() {
+            IO
         } else if let Some(x) = c.downcast_ref::<IoError>() {
             io_code(x)
         } else if let Some(x) = c.downcast_ref::<std::io::Error>() {
@@ -83,6 +97,15 @@ pub fn code(e: &anyhow::Error) -> u8 {
         code = worst(code, this);
     }
     code
+}
+
+/// A campaign's failure: a device or centring 3, Ctrl-C 130, its files as [`io_code`].
+fn campaign_code(e: &CampaignError) -> u8 {
+    match e {
+        CampaignError::Device { .. } | CampaignError::Centering { .. } => IO,
+        CampaignError::Io(io) => io_code(io),
+        CampaignError::Stopped { .. } => STOPPED,
+    }
 }
 
 /// 3 for an OS-level failure to read or write, 1 for malformed content.
@@ -106,6 +129,37 @@ mod tests {
         assert_eq!(worst(BOUND, INPUT), BOUND);
         assert_eq!(worst(BOUND, IO), IO);
         assert_eq!(worst(IO, OK), IO);
+        assert_eq!(worst(IO, STOPPED), STOPPED);
+    }
+
+    #[test]
+    fn devices_and_setup_are_3_a_cell_without_what_it_needs_1() {
+        let dev = DeviceError::Timeout {
+            device: "10.0.0.1:7000".into(),
+            timeout_ms: 1000,
+        };
+        assert_eq!(code(&anyhow::Error::new(dev.clone())), IO);
+        let cell = CellError::Device {
+            device: "robot controller".into(),
+            source: dev,
+        };
+        assert_eq!(code(&anyhow::Error::new(cell)), IO);
+        let no = CellError::NoCollision {
+            path: "cell.toml".into(),
+        };
+        assert_eq!(code(&anyhow::Error::new(no)), INPUT);
+    }
+
+    #[test]
+    fn content_that_is_not_text_is_input() {
+        let e = anyhow::Error::new(IoError::Read {
+            path: "robot.toml".into(),
+            cause: std::io::Error::new(
+                ErrorKind::InvalidData,
+                "stream did not contain valid UTF-8",
+            ),
+        });
+        assert_eq!(code(&e), INPUT);
     }
 
     #[test]

@@ -9,8 +9,10 @@
 //! | 1 | usage or input error: bad flags (clap's usage errors too), a file that does not exist, malformed content, data that do not determine the parameters, unreachable targets |
 //! | 2 | a robot failed the `--fail-above` bound (`trical identify`) |
 //! | 3 | a device failed, or the OS failed to read or write a file (permission, a folder where a file should be or the reverse, disk full, I/O error) |
+//! | 130 | stopped by Ctrl-C (a campaign stops after the current motion, its files closed) |
 //!
-//! When several apply (a batch), the worst wins: 3 over 2 over 1.
+//! When several apply (a batch), the worst wins: 3 over 2 over 1. Device and setup
+//! failures arrive as io's typed errors (`DeviceError`, `CellError`, `CampaignError`).
 //!
 //! stdout carries only the result (text, or JSON with `--json`); logs and progress go to
 //! stderr (`-v`, `-vv`, `-q`, `RUST_LOG`).
@@ -113,18 +115,6 @@ enum Command {
     /// Validate models on independent point measurements: position errors, ISO 9283.
     Validate(Box<validate::ValidateArgs>),
 }
-
-/// A device could not be reached or set up (exit status 3).
-#[derive(Debug)]
-pub(crate) struct DeviceFailure(pub String);
-
-impl std::fmt::Display for DeviceFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for DeviceFailure {}
 
 /// Common option: the robot model file.
 #[derive(Debug, clap::Args)]

@@ -5,9 +5,8 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
-use trical_io::cell::Cell;
-use trical_io::sylvac::probe::{SylvacProbe, TRICAL_PRESET_MM};
+use trical_io::cell::{Cell, CellError};
+use trical_io::sylvac::probe::TRICAL_PRESET_MM;
 
 /// Arguments of `trical master`.
 #[derive(Debug, clap::Args)]
@@ -23,23 +22,18 @@ pub struct MasterArgs {
 /// Run `trical master`.
 pub fn run(a: &MasterArgs, json: bool) -> anyhow::Result<()> {
     let cell = Cell::read(&a.cell)?;
-    if cell.robot.driver == "sim" {
-        bail!(
-            "{}: driver = \"sim\": the simulated probe is mastered by construction; mastering talks to real indicators",
-            a.cell.display()
-        );
-    }
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
     let back = rt.block_on(async {
-        let mut probe = SylvacProbe::open(&cell.probe).map_err(|e| {
-            crate::DeviceFailure(format!("indicators of {}: {e}", a.cell.display()))
-        })?;
+        let mut probe = cell.open_probe()?;
         probe
             .master(a.preset_mm)
             .await
-            .map_err(|e| crate::DeviceFailure(format!("mastering refused: {e}")))
+            .map_err(|source| CellError::Device {
+                device: "mastering".into(),
+                source,
+            })
     })?;
     if json {
         crate::output::json_line(&serde_json::json!({

@@ -4,12 +4,9 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::bail;
-use trical_io::campaign::{self, CampaignSettings};
-use trical_io::cell::Cell;
-use trical_io::centering::CenteringSettings;
+use trical_io::campaign;
+use trical_io::cell::{Cell, ConnectOptions};
 use trical_io::plan_file::PlanFile;
-use trical_io::simcell::SimCell;
 
 /// Arguments of `trical measure`.
 #[derive(Debug, clap::Args)]
@@ -38,16 +35,6 @@ pub struct MeasureArgs {
 pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
     let cell = Cell::read(&a.cell)?;
     let plan = PlanFile::read(&a.plan)?;
-    let c = &cell.centering;
-    let settings = CampaignSettings {
-        centering: CenteringSettings {
-            tolerance_mm: c.tolerance_um * 1e-3,
-            max_step_mm: c.max_step_mm,
-            max_iterations: c.max_iterations,
-            accept_below_mm: a.accept_below_mm,
-        },
-        ..CampaignSettings::default()
-    };
     let stop = Arc::new(AtomicBool::new(false));
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -72,69 +59,26 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
                 p.iteration, p.residual_mm
             ));
         };
-        match cell.robot.driver.as_str() {
-            "sim" => {
-                let truth_path = cell.robot.truth.as_ref().unwrap_or(&cell.robot.model);
-                let truth = trical_io::read_robot(truth_path)?;
-                let artifact = trical_io::read_artifact(&cell.artifact.file)?;
-                let home = plan
-                    .poses
-                    .first()
-                    .map(|p| p.approach_deg.map(f64::to_radians))
-                    .unwrap_or([0.0; 6]);
-                let sim = SimCell::new(&truth, &artifact, home, a.seed);
-                let (mut r, mut p) = (sim.clone(), sim);
-                Ok(campaign::run(
-                    &mut r,
-                    &mut p,
-                    &plan,
-                    &a.out,
-                    &settings,
-                    a.resume,
-                    stop.clone(),
-                    &mut on_progress,
-                )
-                .await?)
-            }
-            "kukavarproxy" => {
-                // The real cell: the KRL contract over KUKAVARPROXY, three Sylvac lines.
-                let opts = trical_io::kvp::client::KvpOptions {
-                    timeout: std::time::Duration::from_millis(cell.probe.timeout_ms.max(1000)),
-                    ..Default::default()
-                };
-                let client =
-                    trical_io::kvp::client::KvpClient::connect_str(&cell.robot.address, opts)
-                        .await
-                        .map_err(|e| {
-                            crate::DeviceFailure(format!(
-                                "robot controller {}: {e}",
-                                cell.robot.address
-                            ))
-                        })?;
-                let mut robot = trical_io::kvp::link::KrlRobot::new(
-                    client,
-                    trical_io::kvp::link::KrlOptions::default(),
-                )
-                .await
-                .map_err(|e| crate::DeviceFailure(format!("robot controller: {e}")))?;
-                let mut probe =
-                    trical_io::sylvac::probe::SylvacProbe::open(&cell.probe).map_err(|e| {
-                        crate::DeviceFailure(format!("indicators of {}: {e}", a.cell.display()))
-                    })?;
-                Ok(campaign::run(
-                    &mut robot,
-                    &mut probe,
-                    &plan,
-                    &a.out,
-                    &settings,
-                    a.resume,
-                    stop.clone(),
-                    &mut on_progress,
-                )
-                .await?)
-            }
-            other => bail!("robot driver `{other}` is not `sim` or `kukavarproxy`"),
-        }
+        // The simulated arm starts at the first approach pose.
+        let opts = ConnectOptions {
+            seed: a.seed,
+            home_deg: plan.poses.first().map(|p| p.approach_deg),
+            accept_below_mm: a.accept_below_mm,
+        };
+        let mut c = cell.connect(&opts).await?;
+        anyhow::Ok(
+            campaign::run(
+                &mut c.robot,
+                &mut c.probe,
+                &plan,
+                &a.out,
+                &c.settings,
+                a.resume,
+                stop.clone(),
+                &mut on_progress,
+            )
+            .await?,
+        )
     });
     bar.finish_and_clear();
     let s = summary?;

@@ -57,7 +57,7 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     let p = plan(
         &model,
         &artifact,
-        &cell.collision,
+        cell.collision()?,
         &o,
         &mut |stage, done, total| bars.update(stage, done, total),
     )?;

@@ -54,7 +54,7 @@ fn serve(a: &ServeArgs, json: bool) -> anyhow::Result<()> {
         };
         let cell = SimulatedCell::start(truth, &artifact, opts)
             .await
-            .map_err(|e| crate::DeviceFailure(format!("simulated cell: {e}")))?;
+            .map_err(|e| anyhow::Error::new(e).context("simulated cell"))?;
         // The result is where the cell listens: printed (and flushed) before serving, so a
         // script can read it and connect.
         if json {

@@ -6,6 +6,8 @@
 //! indicators read the ball centre in the actual TCP frame plus their own noise; a laser
 //! tracker reads the actual TCP plus its noise.
 
+pub mod physics;
+
 use nalgebra::{Matrix3, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

@@ -37,7 +37,14 @@ async fn main() {
     let art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).expect("artifact");
     let cell = Cell::read(&data("cells/thesis-cell.toml")).expect("cell");
     let o = PlanOptions::default();
-    let p = plan(&nominal, &art, &cell.collision, &o, &mut |_, _, _| {}).expect("plan");
+    let p = plan(
+        &nominal,
+        &art,
+        cell.collision().expect("collision"),
+        &o,
+        &mut |_, _, _| {},
+    )
+    .expect("plan");
     let plan = PlanFile::new(&nominal.name, &p);
     let pts = sim::tracker_points(&truth, 500, 10.0, &Noise::NONE, 2024).expect("tracker");
     let validation = point_observations(&pts, 1.0).expect("validation points");

@@ -1,13 +1,30 @@
 //! The cell file (`cell.toml`, `docs/formats.md`): which robot and indicators a campaign
 //! talks to, how centring behaves, which artifact is on the table, and the cell's
-//! collision model. Relative paths in it are relative to the cell file's folder.
+//! collision model (optional: only planning needs it). Relative paths in it are relative
+//! to the cell file's folder.
+//!
+//! It is also the one cell setup ([`Cell::connect`]): the robot link, the probe and the
+//! campaign settings a cell file describes, for either driver, built here once for the
+//! CLI and the Python bindings alike.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
+use tokio_serial::SerialStream;
 use trical_core::collision::CollisionModel;
+use trical_core::sim::physics::HOME_DEG;
+use trical_core::{Artifact, RobotModel};
 
+use crate::campaign::CampaignSettings;
+use crate::centering::CenteringSettings;
+use crate::devices::{DeviceError, Probe, RobotLink};
 use crate::files::{IoError, read_text};
+use crate::kvp::client::{KvpClient, KvpOptions};
+use crate::kvp::link::{KrlOptions, KrlRobot};
+use crate::sim::in_process::SimCell;
+use crate::sylvac::probe::{ProbeSetupError, SylvacProbe};
 
 /// `[robot]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +56,18 @@ pub struct ProbeSection {
     /// Reply timeout, ms.
     #[serde(default = "default_timeout")]
     pub timeout_ms: u64,
+}
+
+impl Default for ProbeSection {
+    /// No ports yet; 4800 baud, axes +x +y +z, 1000 ms (the TriCal probe's Sylvacs).
+    fn default() -> Self {
+        Self {
+            ports: Vec::new(),
+            baud: default_baud(),
+            axes: ["+x", "+y", "+z"].map(String::from).to_vec(),
+            timeout_ms: default_timeout(),
+        }
+    }
 }
 
 fn default_baud() -> u32 {
@@ -80,8 +109,169 @@ pub struct Cell {
     pub centering: CenteringSection,
     /// The artifact.
     pub artifact: ArtifactSection,
-    /// The collision model.
-    pub collision: CollisionModel,
+    /// The collision model (`None`: the file has no `[collision]`; see [`Cell::collision`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision: Option<CollisionModel>,
+    /// The file this cell was read from (for messages; empty when parsed from text).
+    #[serde(skip)]
+    pub file: PathBuf,
+}
+
+/// Why a cell could not be set up: what and where, typed so that the front ends map it
+/// to their own failures (the CLI's exit status 3 for a device, 1 for the file).
+#[derive(Debug, Error)]
+pub enum CellError {
+    /// A file the cell names (robot model, artifact) could not be read or is invalid.
+    #[error(transparent)]
+    File(#[from] IoError),
+    /// Planning needs the collision model and the cell file has none.
+    #[error("cell file {} has no [collision] section, which planning needs", .path.display())]
+    NoCollision {
+        /// The cell file.
+        path: PathBuf,
+    },
+    /// The operation does not apply to this cell's driver.
+    #[error("cell file {}: {reason}", .path.display())]
+    Driver {
+        /// The cell file.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+    /// A device could not be reached or set up.
+    #[error("{device}: {source}")]
+    Device {
+        /// Which device, as the cell file names it (controller address, indicator ports).
+        device: String,
+        /// What went wrong.
+        #[source]
+        source: DeviceError,
+    },
+}
+
+/// How to connect beyond what the cell file says.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ConnectOptions {
+    /// Seed of the simulated cell (`driver = "sim"`).
+    pub seed: u64,
+    /// Joints the simulated arm starts at, degrees (`None`: the KUKA home).
+    pub home_deg: Option<[f64; 6]>,
+    /// Accept-residual centring: stop once every |reading| is below this, mm.
+    pub accept_below_mm: Option<f64>,
+}
+
+/// The robot of a connected cell: the simulated one or the KRL program over KUKAVARPROXY.
+#[derive(Debug)]
+pub enum CellRobot {
+    /// `driver = "sim"`.
+    Sim(SimCell),
+    /// `driver = "kukavarproxy"`.
+    Krl(Box<KrlRobot>),
+}
+
+/// The probe of a connected cell: the simulated one or three Sylvac serial lines.
+#[derive(Debug)]
+pub enum CellProbe {
+    /// `driver = "sim"`.
+    Sim(SimCell),
+    /// `driver = "kukavarproxy"`.
+    Sylvac(Box<SylvacProbe<SerialStream>>),
+}
+
+impl RobotLink for CellRobot {
+    async fn joints(&mut self) -> Result<[f64; 6], DeviceError> {
+        match self {
+            CellRobot::Sim(s) => s.joints().await,
+            CellRobot::Krl(k) => k.joints().await,
+        }
+    }
+
+    async fn ptp(&mut self, q_deg: [f64; 6], vel_percent: u8) -> Result<(), DeviceError> {
+        match self {
+            CellRobot::Sim(s) => s.ptp(q_deg, vel_percent).await,
+            CellRobot::Krl(k) => k.ptp(q_deg, vel_percent).await,
+        }
+    }
+
+    async fn move_tool(&mut self, d_mm: [f64; 3], vel_percent: u8) -> Result<(), DeviceError> {
+        match self {
+            CellRobot::Sim(s) => s.move_tool(d_mm, vel_percent).await,
+            CellRobot::Krl(k) => k.move_tool(d_mm, vel_percent).await,
+        }
+    }
+}
+
+impl Probe for CellProbe {
+    async fn read(&mut self) -> Result<[Option<f64>; 3], DeviceError> {
+        match self {
+            CellProbe::Sim(s) => s.read().await,
+            CellProbe::Sylvac(p) => p.read().await,
+        }
+    }
+}
+
+/// A cell ready for a campaign: its robot, its probe and the campaign settings.
+#[derive(Debug)]
+pub struct Connected {
+    /// The robot link.
+    pub robot: CellRobot,
+    /// The probe.
+    pub probe: CellProbe,
+    /// Centring from `[centering]`, speeds by default.
+    pub settings: CampaignSettings,
+    /// The simulated cell (`driver = "sim"`), for its motion time.
+    pub sim: Option<SimCell>,
+}
+
+/// The client options for a cell's controller: the reply timeout is the probe's, but at
+/// least 1 s (a controller answers within milliseconds; a shorter one only fails).
+fn kvp_options(probe: &ProbeSection) -> KvpOptions {
+    KvpOptions {
+        timeout: Duration::from_millis(probe.timeout_ms.max(1000)),
+        ..KvpOptions::default()
+    }
+}
+
+/// Open the three indicators of a `[probe]` section, failures as [`CellError::Device`].
+pub fn open_probe_section(section: &ProbeSection) -> Result<SylvacProbe<SerialStream>, CellError> {
+    SylvacProbe::open(section).map_err(|e| {
+        let device = format!("indicators {}", section.ports.join(", "));
+        let source = match e {
+            ProbeSetupError::Open(d) => d,
+            ProbeSetupError::Config(reason) => DeviceError::Protocol {
+                device: device.clone(),
+                reason,
+            },
+        };
+        CellError::Device { device, source }
+    })
+}
+
+/// Connect to a controller at `address` running the KRL program and to the indicators of
+/// `probe`: the real cell, or the simulated one on loopback (its
+/// [`crate::sim::loopback::SimulatedCell::probe_section`]). Must run inside a tokio runtime.
+pub async fn connect_devices(
+    address: &str,
+    probe: &ProbeSection,
+) -> Result<(KrlRobot, SylvacProbe<SerialStream>), CellError> {
+    let device = || format!("robot controller {address}");
+    let client = KvpClient::connect_str(address, kvp_options(probe))
+        .await
+        .map_err(|e| CellError::Device {
+            device: device(),
+            source: DeviceError::Disconnected {
+                device: address.to_string(),
+                reason: e.to_string(),
+            },
+        })?;
+    let robot = KrlRobot::new(client, KrlOptions::default())
+        .await
+        .map_err(|source| CellError::Device {
+            device: device(),
+            source,
+        })?;
+    let probe = open_probe_section(probe)?;
+    Ok((robot, probe))
 }
 
 impl Cell {
@@ -97,7 +287,10 @@ impl Cell {
                 message: format!("cell: {}", e.to_string().trim_end()),
             })
         })?;
-        cell.collision.validate().map_err(invalid)?;
+        if let Some(c) = &cell.collision {
+            c.validate().map_err(invalid)?;
+        }
+        cell.file = path.to_path_buf();
         let bad = |field: &str, reason: String| {
             invalid(trical_core::CoreError::ModelInvalid {
                 field: field.into(),
@@ -142,6 +335,78 @@ impl Cell {
         }
         Ok(cell)
     }
+
+    /// The collision model, which planning needs; a typed error naming the file if the
+    /// cell has none.
+    pub fn collision(&self) -> Result<&CollisionModel, CellError> {
+        self.collision
+            .as_ref()
+            .ok_or_else(|| CellError::NoCollision {
+                path: self.file.clone(),
+            })
+    }
+
+    /// The campaign settings of this cell: centring from `[centering]` (with an optional
+    /// accept-residual bound), speeds by default.
+    pub fn campaign_settings(&self, accept_below_mm: Option<f64>) -> CampaignSettings {
+        let c = &self.centering;
+        CampaignSettings {
+            centering: CenteringSettings {
+                tolerance_mm: c.tolerance_um * 1e-3,
+                max_step_mm: c.max_step_mm,
+                max_iterations: c.max_iterations,
+                accept_below_mm,
+            },
+            ..CampaignSettings::default()
+        }
+    }
+
+    /// The true robot (`[robot] truth`, else `model`) and the artifact of a simulated
+    /// cell.
+    pub fn sim_truth(&self) -> Result<(RobotModel, Artifact), CellError> {
+        let truth_path = self.robot.truth.as_ref().unwrap_or(&self.robot.model);
+        let truth = crate::read_robot(truth_path)?;
+        let artifact = crate::read_artifact(&self.artifact.file)?;
+        Ok((truth, artifact))
+    }
+
+    /// Open the real indicators of `[probe]` (mastering); a simulated cell has none.
+    pub fn open_probe(&self) -> Result<SylvacProbe<SerialStream>, CellError> {
+        if self.robot.driver == "sim" {
+            return Err(CellError::Driver {
+                path: self.file.clone(),
+                reason: "driver = \"sim\": the simulated probe is mastered by construction; \
+                         mastering talks to real indicators"
+                    .into(),
+            });
+        }
+        open_probe_section(&self.probe)
+    }
+
+    /// Set up the cell for a campaign: the simulated cell (`driver = "sim"`, its own probe)
+    /// or the controller at `[robot] address` and the indicators of `[probe]`, with the
+    /// campaign settings of [`Cell::campaign_settings`]. Must run inside a tokio runtime.
+    pub async fn connect(&self, opts: &ConnectOptions) -> Result<Connected, CellError> {
+        let settings = self.campaign_settings(opts.accept_below_mm);
+        if self.robot.driver == "sim" {
+            let (truth, artifact) = self.sim_truth()?;
+            let home = opts.home_deg.unwrap_or(HOME_DEG).map(f64::to_radians);
+            let sim = SimCell::new(&truth, &artifact, home, opts.seed);
+            return Ok(Connected {
+                robot: CellRobot::Sim(sim.clone()),
+                probe: CellProbe::Sim(sim.clone()),
+                settings,
+                sim: Some(sim),
+            });
+        }
+        let (robot, probe) = connect_devices(&self.robot.address, &self.probe).await?;
+        Ok(Connected {
+            robot: CellRobot::Krl(Box::new(robot)),
+            probe: CellProbe::Sylvac(Box::new(probe)),
+            settings,
+            sim: None,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -155,7 +420,7 @@ mod tests {
         assert!(c.robot.model.exists(), "{}", c.robot.model.display());
         assert!(c.artifact.file.exists());
         assert_eq!(c.probe.baud, 4800);
-        assert_eq!(c.collision.boxes.len(), 2);
+        assert_eq!(c.collision().unwrap().boxes.len(), 2);
         crate::read_robot(&c.robot.model).unwrap();
         crate::read_artifact(&c.artifact.file).unwrap();
     }

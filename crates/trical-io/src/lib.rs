@@ -1,8 +1,10 @@
 //! trical-io: everything that touches the world outside the maths.
 //!
-//! For now: reading model files with the path in every error, and writing files whole or
-//! not at all. The cell drivers (Sylvac indicators, KUKAVARPROXY, the campaign runner and
-//! the simulated cell) will live here too.
+//! Files (model, artifact, cell, plan, measurement and KRL files, with the path and line
+//! in every error; written whole or not at all), the cell's devices (KUKAVARPROXY and the
+//! KRL contract, Sylvac indicators), one cell setup from `cell.toml` ([`cell::Cell::connect`]),
+//! the campaign runner with its recorder, and the simulated cell ([`sim`]: one physics
+//! from `trical_core::sim::physics`, in process or over the real protocols).
 
 pub mod campaign;
 pub mod cell;
@@ -15,8 +17,12 @@ pub mod measurements;
 pub mod plan_file;
 pub mod recorder;
 pub mod report;
-pub mod simcell;
-pub mod simulated_cell;
+pub mod sim;
 pub mod sylvac;
+
+/// The in-process simulated cell at its old path (now [`sim::in_process`]).
+pub use sim::in_process as simcell;
+/// The simulated cell on the real protocols at its old path (now [`sim::loopback`]).
+pub use sim::loopback as simulated_cell;
 
 pub use files::{IoError, read_artifact, read_robot, write_atomic};

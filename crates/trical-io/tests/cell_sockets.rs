@@ -151,3 +151,83 @@ async fn a_campaign_over_sockets_and_duplex_survives_drops_and_garbage() {
     .unwrap();
     assert!(sessions <= 3);
 }
+
+/// Both wrappers of the one physics (`trical_core::sim::physics`) — in process behind the
+/// traits and on loopback behind KUKAVARPROXY — report the same joints and the same
+/// readings for the same seed and commands: bit for bit, because the commands are
+/// representable in the KRL literals (3 decimals) and the physics is the same code.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn in_process_and_loopback_give_the_same_measurement_for_the_same_seed() {
+    use trical_core::sim::physics::{CellPhysics, PhysicsOptions};
+    use trical_io::devices::{Probe, RobotLink};
+    use trical_io::sim::in_process::SimCell;
+
+    let (_, truth, art, plan) = small_plan(3);
+    let k = |v: f64| (v * 1000.0).round() / 1000.0;
+    let approach = plan.poses[0].approach_deg.map(k);
+    let target = plan.poses[0].probe_deg.map(k);
+    let seed = 11;
+    let mut sim = SimCell::with_physics(CellPhysics::new(
+        &truth,
+        Some(&art),
+        approach,
+        PhysicsOptions {
+            seed,
+            repeatability_deg: 1e-3,
+            ..PhysicsOptions::default()
+        },
+    ));
+    let (cell, _streams) = SimulatedCell::start_in_process(
+        truth.clone(),
+        &art,
+        CellOptions {
+            time_scale: 1000.0,
+            repeatability_deg: 1e-3,
+            seed,
+            initial_joints: Some(approach),
+            ..CellOptions::default()
+        },
+    )
+    .await
+    .unwrap();
+    let client = KvpClient::connect_str(&cell.addr().to_string(), KvpOptions::default())
+        .await
+        .unwrap();
+    let mut robot = KrlRobot::new(client, KrlOptions::default()).await.unwrap();
+
+    sim.ptp(target, 5).await.unwrap();
+    robot.ptp(target, 5).await.unwrap();
+    sim.move_tool([0.5, -0.25, 1.0], 5).await.unwrap();
+    robot.move_tool([0.5, -0.25, 1.0], 5).await.unwrap();
+
+    let in_process = sim.read().await.unwrap();
+    // The loopback indicators' raw readings once the arm has settled there.
+    let mut loopback = cell.readings();
+    for _ in 0..100 {
+        if cell.controller().actual_joints() == sim.physics().unwrap().joints_actual() {
+            loopback = cell.readings();
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    // `$AXIS_ACT` is a KRL literal with 6 decimals: equal to that resolution.
+    let (over_kvp, direct) = (robot.joints().await.unwrap(), sim.joints().await.unwrap());
+    for i in 0..6 {
+        assert!(
+            (over_kvp[i] - direct[i]).abs() <= 5e-7,
+            "A{}: {over_kvp:?} {direct:?}",
+            i + 1
+        );
+    }
+    assert_eq!(
+        cell.controller().actual_joints(),
+        sim.physics().unwrap().joints_actual()
+    );
+    assert!(in_process.iter().all(Option::is_some), "{in_process:?}");
+    assert_eq!(loopback, in_process);
+    // And the repeatability did act: the arm is not where the encoders say.
+    assert_ne!(
+        cell.controller().actual_joints(),
+        cell.controller().reported_joints()
+    );
+}

@@ -48,7 +48,14 @@ async fn accept_residual_mode_needs_fewer_moves_and_costs_no_accuracy() {
         per_ball: 5,
         ..PlanOptions::default()
     };
-    let p = plan(&nominal, &art, &cell.collision, &o, &mut |_, _, _| {}).unwrap();
+    let p = plan(
+        &nominal,
+        &art,
+        cell.collision().unwrap(),
+        &o,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
     let plan = PlanFile::new(&nominal.name, &p);
     let pts = sim::tracker_points(&truth, 200, 10.0, &Noise::NONE, 99).unwrap();
     let validation = point_observations(&pts, 1.0).unwrap();

@@ -247,9 +247,10 @@ async fn ptp_moves_the_virtual_robot() {
     let q = r.joints().await.unwrap();
     let actual = vc.state().actual_joints();
     for i in 0..6 {
-        assert!((q[i] - target[i]).abs() < 1e-6, "{q:?}");
-        // The arm stands within the repeatability (σ = 1e-3°) of the target.
-        assert!((actual[i] - target[i]).abs() < 6e-3, "{actual:?}");
+        // The arm stands at the target; the encoders report it within the repeatability
+        // (σ = 1e-3°, `trical_core::sim::physics`).
+        assert!((actual[i] - target[i]).abs() < 1e-6, "{actual:?}");
+        assert!((q[i] - target[i]).abs() < 6e-3, "{q:?}");
     }
     assert_eq!(r.seq(), 1);
     assert_eq!(vc.state().var("TRICAL_ACK").as_deref(), Some("1"));

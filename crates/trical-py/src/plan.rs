@@ -92,16 +92,18 @@ impl Cell {
         self.inner.artifact.file.clone()
     }
 
-    /// Height of the table top in the world frame, mm: robot parts must stay above it.
+    /// Height of the table top in the world frame, mm: robot parts must stay above it
+    /// (None: the cell file has no `[collision]`).
     #[getter]
-    fn table_z_mm(&self) -> f64 {
-        self.inner.collision.table_z_mm
+    fn table_z_mm(&self) -> Option<f64> {
+        self.inner.collision.as_ref().map(|c| c.table_z_mm)
     }
 
-    /// The distance every collision check keeps in addition to the shapes, mm.
+    /// The distance every collision check keeps in addition to the shapes, mm (None: no
+    /// `[collision]`).
     #[getter]
-    fn clearance_mm(&self) -> f64 {
-        self.inner.collision.clearance_mm
+    fn clearance_mm(&self) -> Option<f64> {
+        self.inner.collision.as_ref().map(|c| c.clearance_mm)
     }
 
     /// The collision boxes (axis-aligned, world frame): dicts `{"name": str,
@@ -109,7 +111,7 @@ impl Cell {
     #[getter]
     fn boxes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        for b in &self.inner.collision.boxes {
+        for b in self.inner.collision.iter().flat_map(|c| &c.boxes) {
             let d = PyDict::new(py);
             d.set_item("name", &b.name)?;
             d.set_item("min_mm", b.min_mm.to_vec())?;
@@ -125,7 +127,7 @@ impl Cell {
     #[getter]
     fn capsules<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        for c in &self.inner.collision.capsules {
+        for c in self.inner.collision.iter().flat_map(|c| &c.capsules) {
             let d = PyDict::new(py);
             d.set_item("name", &c.name)?;
             d.set_item("frame", c.frame)?;
@@ -158,8 +160,11 @@ impl Cell {
             "Cell(path={:?}, driver={:?}, boxes={}, capsules={})",
             self.path.display().to_string(),
             self.inner.robot.driver,
-            self.inner.collision.boxes.len(),
-            self.inner.collision.capsules.len()
+            self.inner.collision.as_ref().map_or(0, |c| c.boxes.len()),
+            self.inner
+                .collision
+                .as_ref()
+                .map_or(0, |c| c.capsules.len())
         )
     }
 }
@@ -320,7 +325,10 @@ pub fn plan_py(
     starts: usize,
     clearance_mm: f64,
 ) -> PyResult<Plan> {
-    let collision = cell_file_of(cell)?.collision;
+    let collision = cell_file_of(cell)?
+        .collision()
+        .map_err(crate::simcell::cell_err)?
+        .clone();
     for (what, v) in [("per_ball", per_ball), ("pool", pool), ("starts", starts)] {
         if v == 0 {
             return Err(PyValueError::new_err(format!("{what}: must be at least 1")));

@@ -34,8 +34,7 @@ use crate::measurements::Measurements;
 use crate::plan::{Plan, cell_file_of};
 use crate::robot::{ArrayIn, Robot};
 
-/// The KUKA home pose the controller starts at unless told otherwise, degrees.
-const HOME_DEG: [f64; 6] = [0.0, -90.0, 90.0, 0.0, 45.0, 0.0];
+use trical_core::sim::physics::HOME_DEG;
 
 /// The cell on the real protocols, with the runtime that drives it.
 #[cfg(unix)]
@@ -53,7 +52,7 @@ enum Running {
 }
 
 /// The simulated TriCal cell: a true robot (`truth`) carrying the probe, the balls of
-/// `artifact`, motion noise, optional unmodelled (cyclic) joint errors. Use it as a
+/// `artifact`, the robot's repeatability, optional unmodelled (cyclic) joint errors. Use it as a
 /// context manager; `measure` runs a plan like `trical measure` does and returns what was
 /// recorded.
 ///
@@ -144,12 +143,6 @@ impl SimCell {
                 "time_scale: {time_scale} is not a positive number"
             )));
         }
-        if s.unmodelled_deg > 0.0 {
-            return Err(PyValueError::new_err(
-                "unmodelled_deg: the served cell (serve=True) has no unmodelled errors; use \
-                 the in-process cell",
-            ));
-        }
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
@@ -160,6 +153,8 @@ impl SimCell {
             time_scale,
             seed: s.seed,
             initial_joints: Some(s.home.map(f64::to_degrees)),
+            repeatability_deg: s.encoder_noise_deg,
+            unmodelled: s.unmodelled,
             ..CellOptions::default()
         };
         let cell = rt
@@ -270,9 +265,10 @@ impl SimCell {
     /// `seed`: motion and reading noise. `home_deg`: the joints the arm starts at (6
     /// values, degrees; default the KUKA home [0, -90, 90, 0, 45, 0]). `unmodelled_deg`:
     /// cyclic joint errors up to this many degrees that no calibration model can represent
-    /// (in process only; 0 = none). `encoder_noise_deg`: σ of the encoders' error after
-    /// each motion, degrees (the robot's repeatability, ≈ 0.03 mm RP at 1e-3; in process
-    /// only, the served controller has its own; 0 = exact joints). `serve`, `port`, `time_scale`: see the class. The
+    /// (0 = none). `encoder_noise_deg`: σ of the error between the reported and the actual
+    /// joints after each motion, degrees (the robot's repeatability, ≈ 0.03 mm RP at
+    /// 1e-3; 0 = exact joints). Both cells, in process and served, share one physics
+    /// (`trical_core::sim::physics`). `serve`, `port`, `time_scale`: see the class. The
     /// centring settings default to 3 µm tolerance, 1 mm step, 20 moves.
     #[new]
     #[pyo3(signature = (truth, artifact, *, seed=1, home_deg=None, unmodelled_deg=0.0,
@@ -326,16 +322,8 @@ impl SimCell {
                 file.robot.driver
             )));
         }
-        let truth_path = file.robot.truth.as_ref().unwrap_or(&file.robot.model);
-        let truth = trical_io::read_robot(truth_path).map_err(io_err)?;
-        let artifact = trical_io::read_artifact(&file.artifact.file).map_err(io_err)?;
-        let c = &file.centering;
-        let centering = CenteringSettings {
-            tolerance_mm: c.tolerance_um * 1e-3,
-            max_step_mm: c.max_step_mm,
-            max_iterations: c.max_iterations,
-            accept_below_mm: None,
-        };
+        let (truth, artifact) = file.sim_truth().map_err(cell_err)?;
+        let centering = file.campaign_settings(None).centering;
         let s = setup(
             truth,
             artifact,
@@ -669,7 +657,8 @@ fn setup_failure(
     }
 }
 
-/// Connect to the served cell the way `trical measure` connects to a real one.
+/// Connect to the served cell exactly as `trical measure` connects to a real one (io's
+/// one cell setup, with the `[probe]` section the served cell supplies).
 #[cfg(unix)]
 async fn connect(
     cell: &trical_io::simulated_cell::SimulatedCell,
@@ -681,37 +670,33 @@ async fn connect(
     ),
     CampaignError,
 > {
-    use trical_io::kvp::client::{KvpClient, KvpOptions};
-    use trical_io::kvp::link::{KrlOptions, KrlRobot};
-    let failed = |source| setup_failure(plan, source);
+    use trical_io::cell::CellError;
     let addr = cell.addr().to_string();
-    let client = KvpClient::connect_str(&addr, KvpOptions::default())
+    trical_io::cell::connect_devices(&addr, &cell.probe_section())
         .await
-        .map_err(|e| {
-            failed(trical_io::devices::DeviceError::Disconnected {
-                device: addr.clone(),
-                reason: e.to_string(),
-            })
-        })?;
-    let robot = KrlRobot::new(client, KrlOptions::default())
-        .await
-        .map_err(failed)?;
-    let section = trical_io::cell::ProbeSection {
-        ports: cell.pty_paths().to_vec(),
-        baud: 4800,
-        axes: ["+x", "+y", "+z"].map(String::from).to_vec(),
-        timeout_ms: 1000,
-    };
-    let probe = trical_io::sylvac::probe::SylvacProbe::open(&section).map_err(|e| {
-        failed(match e {
-            trical_io::sylvac::probe::ProbeSetupError::Open(d) => d,
-            other => trical_io::devices::DeviceError::Protocol {
-                device: "indicators".into(),
-                reason: other.to_string(),
-            },
+        .map_err(|e| match e {
+            CellError::Device { source, .. } => setup_failure(plan, source),
+            other => setup_failure(
+                plan,
+                trical_io::devices::DeviceError::Protocol {
+                    device: "simulated cell".into(),
+                    reason: other.to_string(),
+                },
+            ),
         })
-    })?;
-    Ok((robot, probe))
+}
+
+/// The Python exception of a cell setup error: a file's as [`io_err`], a cell file that
+/// lacks what the operation needs a ModelError, a device a DeviceError.
+pub(crate) fn cell_err(e: trical_io::cell::CellError) -> PyErr {
+    use trical_io::cell::CellError;
+    match e {
+        CellError::File(io) => io_err(io),
+        e @ (CellError::NoCollision { .. } | CellError::Driver { .. }) => {
+            crate::errors::ModelError::new_err(e.to_string())
+        }
+        e @ CellError::Device { .. } => DeviceError::new_err(e.to_string()),
+    }
 }
 
 /// What one `SimCell.measure` run recorded. Immutable.

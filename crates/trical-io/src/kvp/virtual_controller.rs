@@ -7,15 +7,15 @@
 //! included (an unknown variable is an empty value with status ok; status 0 when the
 //! proxy lost its controller; idle clients dropped; at most 10 clients).
 //!
-//! The robot model: the controller *believes* its encoders, which end every motion
+//! The robot is [`CellPhysics`] (`trical_core::sim::physics`, the same physics as the
+//! in-process cell): the controller *believes* its encoders, which end every motion
 //! exactly at the commanded joints (`$AXIS_ACT`); the arm actually stands at those joints
 //! plus a repeatability error ε drawn per move (σ per joint, seeded), and the true model
 //! maps those actual joints to the actual TCP — what a simulated probe reads through
-//! [`ControllerState::actual_tcp`]. That is the measurement model of `trical_core::sim`.
+//! [`ControllerState::actual_tcp`] and [`ControllerState::readings_at`].
 //!
-//! Time: motion times follow the axis speeds of the model (`max_speed_deg_s`) and
-//! `TRICAL_VEL`; they and the settle time are divided by [`VcOptions::time_scale`] so
-//! tests run in milliseconds.
+//! Time: motion times are the physics' (axis speeds of the model, `TRICAL_VEL`); they and
+//! the settle time are divided by [`VcOptions::time_scale`] so tests run in milliseconds.
 //!
 //! Faults for tests ([`Fault`]): drop every connection once, garbage replies, slow
 //! replies, stale replies with other ids, and the "lost link" status 0.
@@ -30,14 +30,12 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{Notify, Semaphore, watch};
 use tokio::task::JoinHandle;
-use trical_core::jacobian::JacobianWorkspace;
+use trical_core::sim::physics::{CellPhysics, PhysicsOptions};
 use trical_core::{Chain, Frame, RobotModel};
 
 use crate::kvp::codec::{FrameBuffer, Mode, decode_request, encode_reply};
 use crate::kvp::krl::{format_axis, format_frame, parse_axis, parse_frame, parse_int};
 
-/// Axis speed assumed when the model gives none, deg/s (a slow, safe figure).
-const DEFAULT_SPEED_DEG_S: f64 = 100.0;
 /// Wall-clock step of the motion animation (so `$AXIS_ACT` and the actual TCP move
 /// during a motion, as on a robot).
 const ANIMATION_STEP: Duration = Duration::from_millis(10);
@@ -143,33 +141,6 @@ struct Counters {
     commands: AtomicU64,
 }
 
-/// A small seeded generator (SplitMix64 + Box–Muller): deterministic noise without a
-/// `rand` dependency in the library.
-#[derive(Debug, Clone)]
-struct Gauss {
-    state: u64,
-}
-
-impl Gauss {
-    fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in (0, 1].
-    fn uniform(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self, sigma: f64) -> f64 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-}
-
 #[derive(Debug)]
 struct State {
     /// KRL globals by upper-case name (KRL names are case-insensitive).
@@ -178,7 +149,8 @@ struct State {
     reported: [f64; 6],
     /// Where the arm actually is, degrees.
     actual: [f64; 6],
-    rng: Gauss,
+    /// The robot: its settled state, repeatability and timing.
+    physics: CellPhysics,
 }
 
 #[derive(Debug)]
@@ -234,7 +206,14 @@ impl ControllerState {
 
     /// The actual TCP in the world frame of the true model.
     pub fn actual_tcp(&self) -> Frame {
-        self.shared.chain.tcp(&rad(&self.actual_joints()))
+        let st = lock(&self.shared.state);
+        st.physics.tcp_at(&st.actual)
+    }
+
+    /// What the cell's probe reads with the arm at `actual_deg` (see
+    /// [`CellPhysics::readings_at`]; without an artifact: out of range).
+    pub fn readings_at(&self, actual_deg: &[f64; 6]) -> [Option<f64>; 3] {
+        lock(&self.shared.state).physics.readings_at(actual_deg)
     }
 
     /// A channel of the actual joints (degrees), updated during and after every motion.
@@ -420,6 +399,29 @@ impl VirtualController {
     /// Start serving on 127.0.0.1 (never another interface: it moves nothing, but it must
     /// not answer the network as if it were a robot).
     pub async fn start(truth: RobotModel, opts: VcOptions) -> std::io::Result<VirtualController> {
+        let physics = CellPhysics::new(
+            &truth,
+            None,
+            opts.initial_joints,
+            PhysicsOptions {
+                seed: opts.seed,
+                repeatability_deg: opts.repeatability_deg,
+                settle_s: opts.settle.as_secs_f64(),
+                ..PhysicsOptions::default()
+            },
+        );
+        Self::start_with_physics(truth, physics, opts).await
+    }
+
+    /// Start serving on 127.0.0.1 with a given physics (the simulated cell's, with its
+    /// artifact and probe); its joints are the start joints, `opts`' repeatability and seed
+    /// are not used.
+    pub async fn start_with_physics(
+        truth: RobotModel,
+        physics: CellPhysics,
+        opts: VcOptions,
+    ) -> std::io::Result<VirtualController> {
+        let initial = physics.joints_reported();
         let listener = TcpListener::bind(("127.0.0.1", opts.port)).await?;
         let addr = listener.local_addr()?;
         let chain = Chain::new(&truth);
@@ -427,15 +429,15 @@ impl VirtualController {
         for (k, v) in INT_VARS {
             vars.insert(k.to_string(), v.to_string());
         }
-        vars.insert("TRICAL_AXIS".to_string(), format_axis(&opts.initial_joints));
+        vars.insert("TRICAL_AXIS".to_string(), format_axis(&initial));
         vars.insert("TRICAL_FRAME".to_string(), format_frame(&[0.0; 6]));
         let state = State {
             vars,
-            reported: opts.initial_joints,
-            actual: opts.initial_joints,
-            rng: Gauss { state: opts.seed },
+            reported: initial,
+            actual: physics.joints_actual(),
+            physics,
         };
-        let (joints_tx, _) = watch::channel(opts.initial_joints);
+        let (joints_tx, _) = watch::channel(state.actual);
         let (kill, _) = watch::channel(0u64);
         let shared = Arc::new(Shared {
             truth,
@@ -619,22 +621,21 @@ impl Shared {
         }
     }
 
-    /// What `trical.src` does with one command, up to the motion itself.
+    /// What `trical.src` does with one command, up to the motion itself: the physics
+    /// executes it (refusals are its `TRICAL_ERR` codes), the executor animates it.
     fn plan(&self, st: &mut State, seq: i64) -> Result<Motion, i64> {
         let vel = int_var(st, "TRICAL_VEL").filter(|v| (1..=100).contains(v));
-        let Some(vel) = vel else { return Err(3) };
-        let from = st.reported;
-        let target = match int_var(st, "TRICAL_CMD") {
+        let Some(vel) = vel.and_then(|v| u8::try_from(v).ok()) else {
+            return Err(3);
+        };
+        let m = match int_var(st, "TRICAL_CMD") {
             Some(1) => {
                 let q = st
                     .vars
                     .get("TRICAL_AXIS")
                     .and_then(|v| parse_axis(v).ok())
                     .ok_or(3)?;
-                if !self.chain.within_limits(&rad(&q)) {
-                    return Err(2);
-                }
-                q
+                st.physics.move_ptp(q, vel)
             }
             Some(2) => {
                 let f = st
@@ -646,44 +647,18 @@ impl Shared {
                     [f[0], f[1], f[2]],
                     [f[3], f[4], f[5]].map(f64::to_radians),
                 );
-                let goal = self.chain.tcp(&rad(&from)) * delta;
-                let mut jw = JacobianWorkspace::new();
-                let q = self
-                    .chain
-                    .ik_numeric(&goal, &rad(&from), &mut jw)
-                    .map_err(|_| 1)?;
-                if !self.chain.within_limits(&q) {
-                    return Err(2);
-                }
-                q.map(f64::to_degrees)
+                st.physics.move_tool(&delta, vel)
             }
             _ => return Err(3),
-        };
-        let seconds = (0..6)
-            .map(|i| {
-                let speed = self.truth.joints[i]
-                    .max_speed_deg_s
-                    .filter(|s| *s > 0.0)
-                    .unwrap_or(DEFAULT_SPEED_DEG_S);
-                (target[i] - from[i]).abs() / speed
-            })
-            .fold(0.0, f64::max)
-            * 100.0
-            / vel as f64;
-        let sigma = self.opts.repeatability_deg;
-        let mut to_actual = target;
-        if sigma > 0.0 {
-            for v in &mut to_actual {
-                *v += st.rng.normal(sigma);
-            }
         }
+        .map_err(|r| r.code())?;
         Ok(Motion {
             seq,
-            from_reported: from,
-            from_actual: st.actual,
-            to_reported: target,
-            to_actual,
-            seconds,
+            from_reported: m.from_reported,
+            from_actual: m.from_actual,
+            to_reported: m.to_reported,
+            to_actual: m.to_actual,
+            seconds: m.seconds,
         })
     }
 
@@ -741,22 +716,5 @@ async fn executor(shared: Arc<Shared>, mut shutdown: watch::Receiver<bool>) {
             st.vars.insert("TRICAL_ERR".into(), "0".into());
             st.vars.insert("TRICAL_ACK".into(), m.seq.to_string());
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Gauss;
-
-    #[test]
-    fn the_noise_is_seeded_and_roughly_normal() {
-        let mut g = Gauss { state: 7 };
-        let xs: Vec<f64> = (0..20_000).map(|_| g.normal(2.0)).collect();
-        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
-        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
-        assert!(mean.abs() < 0.05, "{mean}");
-        assert!((var.sqrt() - 2.0).abs() < 0.05, "{}", var.sqrt());
-        let mut h = Gauss { state: 7 };
-        assert_eq!(h.normal(2.0), xs[0]);
     }
 }

@@ -29,7 +29,14 @@ pub fn small_plan(per_ball: usize) -> (RobotModel, RobotModel, Artifact, PlanFil
         per_ball,
         ..PlanOptions::default()
     };
-    let p = plan(&nominal, &art, &cell.collision, &o, &mut |_, _, _| {}).unwrap();
+    let p = plan(
+        &nominal,
+        &art,
+        cell.collision().unwrap(),
+        &o,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
     let file = PlanFile::new(&nominal.name, &p);
     (nominal, truth, art, file)
 }

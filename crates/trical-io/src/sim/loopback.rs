@@ -1,8 +1,9 @@
-//! The simulated cell on real protocols: a [`VirtualController`] (KUKAVARPROXY on
-//! 127.0.0.1) in front of a true robot, and three virtual Sylvac indicators whose readings
-//! follow the arm — whenever the controller's actual joints change, the true TCP, the
-//! centre of the nearest artifact ball in the TCP frame and `ProbeModel::readings` are
-//! published on one `watch` channel that the three indicators read (axes +x, +y, +z).
+//! The simulated cell on the real protocols over loopback: a [`VirtualController`]
+//! (KUKAVARPROXY on 127.0.0.1) in front of the cell's physics
+//! ([`trical_core::sim::physics::CellPhysics`], the same as [`crate::sim::in_process`]),
+//! and three virtual Sylvac indicators whose readings follow the arm — whenever the
+//! controller's actual joints change, the physics' readings there are published on one
+//! `watch` channel that the three indicators read (axes +x, +y, +z).
 //!
 //! The indicators are served either on pseudo-terminals ([`SimulatedCell::start`], unix:
 //! `tokio_serial::SerialStream::pair()`; the cell serves the master end and keeps the
@@ -10,9 +11,10 @@
 //! clients such as `trical measure`), or on in-memory duplex streams
 //! ([`SimulatedCell::start_in_process`], any platform) whose client ends are returned.
 //!
-//! Unlike [`crate::simcell::SimCell`] (the in-process physics behind the traits), this
-//! cell is reached through the real clients: `KvpClient` + `KrlRobot` and three
-//! `SylvacClient`s in a `SylvacProbe`.
+//! Unlike [`crate::sim::in_process::SimCell`] (the physics behind the traits), this cell
+//! is reached through the real clients: `KvpClient` + `KrlRobot` and three
+//! `SylvacClient`s in a `SylvacProbe` ([`SimulatedCell::probe_section`] is the `[probe]`
+//! section a cell file would give them).
 
 use std::io;
 use std::net::SocketAddr;
@@ -20,14 +22,14 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use nalgebra::Vector3;
-use rand::SeedableRng;
-use rand::rngs::StdRng;
 use tokio::io::{AsyncRead, AsyncWrite, DuplexStream};
 use tokio::sync::{mpsc, watch};
 use tokio::task::JoinHandle;
-use trical_core::sim::ProbeModel;
-use trical_core::{Artifact, Chain, RobotModel};
+use trical_core::sim::physics::{CellPhysics, PhysicsOptions};
+use trical_core::sim::{ProbeModel, Unmodelled};
+use trical_core::{Artifact, RobotModel};
+
+use crate::cell::ProbeSection;
 
 use crate::kvp::virtual_controller::{ControllerState, Fault, VcOptions, VirtualController};
 use crate::sylvac::virtual_indicator::{
@@ -61,6 +63,8 @@ pub struct CellOptions {
     pub initial_joints: Option<[f64; 6]>,
     /// Faults from the start.
     pub faults: CellFaults,
+    /// Errors of the true robot no calibration model can represent.
+    pub unmodelled: Unmodelled,
 }
 
 impl Default for CellOptions {
@@ -73,6 +77,7 @@ impl Default for CellOptions {
             seed: 1,
             initial_joints: None,
             faults: CellFaults::default(),
+            unmodelled: Unmodelled::NONE,
         }
     }
 }
@@ -92,26 +97,6 @@ pub struct SimulatedCell {
     /// usable while no outside client has the device open.
     #[cfg(unix)]
     _pty_slaves: Vec<std::fs::File>,
-}
-
-/// The readings of the probe with the arm at `q_deg` (actual joints).
-fn probe_readings(
-    chain: &Chain,
-    balls: &[Vector3<f64>],
-    probe: &ProbeModel,
-    q_deg: &[f64; 6],
-    rng: &mut StdRng,
-) -> [Option<f64>; 3] {
-    let inv = chain.tcp(&q_deg.map(f64::to_radians)).inverse();
-    // The probe touches whichever ball is nearest its TCP; none at all: out of range.
-    let Some(r) = balls
-        .iter()
-        .map(|b| inv.transform_point(b))
-        .min_by(|a, b| a.norm().total_cmp(&b.norm()))
-    else {
-        return [None; 3];
-    };
-    probe.readings(&r, rng)
 }
 
 /// Open a pty slave device without locking it and without making it the controlling
@@ -230,41 +215,38 @@ impl SimulatedCell {
     where
         S: AsyncRead + AsyncWrite + Unpin + Send + 'static,
     {
-        let defaults = VcOptions::default();
-        let vc = VirtualController::start(
-            truth,
-            VcOptions {
-                port: opts.port,
-                time_scale: opts.time_scale,
-                repeatability_deg: opts.repeatability_deg,
+        let vc_opts = VcOptions {
+            port: opts.port,
+            time_scale: opts.time_scale,
+            repeatability_deg: opts.repeatability_deg,
+            seed: opts.seed,
+            initial_joints: opts
+                .initial_joints
+                .unwrap_or(VcOptions::default().initial_joints),
+            ..VcOptions::default()
+        };
+        let physics = CellPhysics::new(
+            &truth,
+            Some(artifact),
+            vc_opts.initial_joints,
+            PhysicsOptions {
                 seed: opts.seed,
-                initial_joints: opts.initial_joints.unwrap_or(defaults.initial_joints),
-                ..defaults
+                repeatability_deg: opts.repeatability_deg,
+                probe: opts.probe,
+                unmodelled: opts.unmodelled,
+                settle_s: vc_opts.settle.as_secs_f64(),
+                ..PhysicsOptions::default()
             },
-        )
-        .await?;
+        );
+        let vc = VirtualController::start_with_physics(truth, physics, vc_opts).await?;
         if let Some(n) = opts.faults.controller_drop_after {
             vc.inject(Fault::DropAllAfter(n));
         }
         let state = vc.state();
-        let balls: Vec<Vector3<f64>> = artifact
-            .balls
-            .iter()
-            .map(|b| Vector3::from(b.xyz_mm))
-            .collect();
-        let mut rng = StdRng::seed_from_u64(opts.seed ^ 0x5EED_0F9E);
         let mut joints = state.watch_joints();
         let first = *joints.borrow_and_update();
-        let (tx, rx) = watch::channel(probe_readings(
-            state.chain(),
-            &balls,
-            &opts.probe,
-            &first,
-            &mut rng,
-        ));
-        let mut tasks = vec![tokio::spawn(feed(
-            state, joints, balls, opts.probe, rng, tx,
-        ))];
+        let (tx, rx) = watch::channel(state.readings_at(&first));
+        let mut tasks = vec![tokio::spawn(feed(state, joints, tx))];
 
         let interval = Duration::try_from_secs_f64(
             VirtualConfig::default().min_interval.as_secs_f64() / opts.time_scale.max(1e-9),
@@ -352,6 +334,17 @@ impl SimulatedCell {
     pub fn pty_paths(&self) -> &[String] {
         &self.pty_paths
     }
+
+    /// The `[probe]` section a cell file gives for this cell's indicators (its
+    /// pseudo-terminals, 4800 baud, axes +x +y +z, the default reply timeout), so clients
+    /// connect to it exactly as to a real cell.
+    #[cfg(unix)]
+    pub fn probe_section(&self) -> ProbeSection {
+        ProbeSection {
+            ports: self.pty_paths.clone(),
+            ..ProbeSection::default()
+        }
+    }
 }
 
 impl Drop for SimulatedCell {
@@ -370,9 +363,6 @@ impl Drop for SimulatedCell {
 async fn feed(
     state: ControllerState,
     mut joints: watch::Receiver<[f64; 6]>,
-    balls: Vec<Vector3<f64>>,
-    probe: ProbeModel,
-    mut rng: StdRng,
     tx: watch::Sender<[Option<f64>; 3]>,
 ) {
     loop {
@@ -381,6 +371,6 @@ async fn feed(
             _ = tx.closed() => return,
         }
         let q = *joints.borrow_and_update();
-        tx.send_replace(probe_readings(state.chain(), &balls, &probe, &q, &mut rng));
+        tx.send_replace(state.readings_at(&q));
     }
 }
