@@ -151,6 +151,12 @@ mod tests {
     }
 
     #[test]
+    fn a_stopped_campaign_is_130() {
+        let e = anyhow::Error::new(CampaignError::Stopped { done: 2, total: 9 });
+        assert_eq!(code(&e), 130);
+    }
+
+    #[test]
     fn content_that_is_not_text_is_input() {
         let e = anyhow::Error::new(IoError::Read {
             path: "robot.toml".into(),

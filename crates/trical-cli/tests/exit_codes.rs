@@ -132,3 +132,133 @@ fn quiet_runs_leave_stderr_empty_and_logs_never_reach_stdout() {
     assert_eq!(code, 1);
     assert!(err.starts_with("trical: error:"), "{err}");
 }
+
+/// A file whose content is not text (binary, or text in another encoding) is the user's
+/// to fix: exit 1 with the path, whichever input it is (item 8); 3 stays for the OS.
+#[test]
+fn binary_and_non_utf8_inputs_exit_1_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let contents: [(&str, &[u8]); 3] = [
+        // An executable's first bytes: not UTF-8.
+        ("binary", b"\x7fELF\x02\x01\x01\x00\x00\x00\xff\xfe\x00\x00"),
+        // Latin-1 text ("é" as one byte 0xE9): not UTF-8.
+        ("latin1", b"name = \"caf\xe9\"\n"),
+        // NUL bytes that happen to be valid UTF-8: malformed content all the same.
+        ("nul", b"\x00\x00\x00\x00"),
+    ];
+    for (kind, bytes) in contents {
+        let robot = dir.path().join(format!("{kind}-robot.toml"));
+        std::fs::write(&robot, bytes).unwrap();
+        let (code, out, err) = trical(&["fk", "--robot", s(&robot), "--q", "0,0,0,0,0,0"]);
+        assert_eq!(code, 1, "{kind} robot: {err}");
+        assert!(err.contains(&format!("{kind}-robot.toml")), "{err}");
+        assert!(out.is_empty());
+
+        let m = dir.path().join(format!("{kind}-m.csv"));
+        std::fs::write(&m, bytes).unwrap();
+        let (code, _, err) = identify_balls(&m, &dir.path().join("cal.toml"), &[]);
+        assert_eq!(code, 1, "{kind} measurements: {err}");
+        assert!(err.contains(&format!("{kind}-m.csv")), "{err}");
+
+        let cell = dir.path().join(format!("{kind}-cell.toml"));
+        std::fs::write(&cell, bytes).unwrap();
+        let (code, _, err) = trical(&["master", "--cell", s(&cell)]);
+        assert_eq!(code, 1, "{kind} cell: {err}");
+        assert!(err.contains(&format!("{kind}-cell.toml")), "{err}");
+    }
+}
+
+/// The thesis cell with absolute paths, optionally without its `[collision]` section and
+/// with another driver line.
+fn thesis_cell(
+    dir: &std::path::Path,
+    collision: bool,
+    driver: &str,
+    name: &str,
+) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(data("cells/thesis-cell.toml")).unwrap();
+    let text = text
+        .replace("\"../robots/", &format!("\"{}/", s(&data("robots"))))
+        .replace("\"../artifacts/", &format!("\"{}/", s(&data("artifacts"))))
+        .replace("driver = \"sim\"", driver);
+    let text = if collision {
+        text
+    } else {
+        text[..text.find("[collision]").unwrap()].to_string()
+    };
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `[collision]` is optional: `measure` runs without it, `plan` says it needs it (exit 1).
+#[test]
+fn a_cell_without_collision_measures_but_cannot_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = thesis_cell(dir.path(), true, "driver = \"sim\"", "full.toml");
+    let bare = thesis_cell(dir.path(), false, "driver = \"sim\"", "bare.toml");
+    let plan = dir.path().join("plan.json");
+    let args = |cell: &std::path::Path| {
+        vec![
+            "plan".to_string(),
+            "--robot".into(),
+            s(&data("robots/kr6-r700-sixx.toml")).into(),
+            "--artifact".into(),
+            s(&data("artifacts/thesis-4ball.toml")).into(),
+            "--cell".into(),
+            s(cell).into(),
+            "--pool".into(),
+            "1200".into(),
+            "--per-ball".into(),
+            "3".into(),
+            "--out".into(),
+            s(&plan).into(),
+        ]
+    };
+    let a = args(&bare);
+    let (code, _, err) = trical(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("bare.toml") && err.contains("no [collision] section, which planning needs"),
+        "{err}"
+    );
+    let a = args(&full);
+    let (code, _, err) = trical(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    let out = dir.path().join("campaign");
+    let (code, out_text, err) = trical(&[
+        "measure",
+        "--cell",
+        s(&bare),
+        "--plan",
+        s(&plan),
+        "--out",
+        s(&out),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out_text).unwrap();
+    assert_eq!(j["measured"], 12, "{j}");
+}
+
+/// A device that cannot be set up is a typed device error from io: exit 3, naming it.
+#[test]
+fn indicators_that_cannot_be_opened_exit_3_naming_the_ports() {
+    let dir = tempfile::tempdir().unwrap();
+    let cell = thesis_cell(dir.path(), false, "driver = \"kukavarproxy\"", "real.toml");
+    let text = std::fs::read_to_string(&cell)
+        .unwrap()
+        .replace("/dev/ttyUSB0", "/nonexistent/tty-a");
+    std::fs::write(&cell, text).unwrap();
+    let (code, _, err) = trical(&["master", "--cell", s(&cell)]);
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("/nonexistent/tty-a"), "{err}");
+    // The simulated cell has no indicators to master: the user's to fix, 1.
+    let sim = thesis_cell(dir.path(), false, "driver = \"sim\"", "sim.toml");
+    let (code, _, err) = trical(&["master", "--cell", s(&sim)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("sim.toml") && err.contains("mastered by construction"),
+        "{err}"
+    );
+}

@@ -76,7 +76,6 @@ struct Setup {
     seed: u64,
     home: Joints,
     unmodelled: Unmodelled,
-    unmodelled_deg: f64,
     encoder_noise_deg: f64,
     centering: CenteringSettings,
 }
@@ -107,7 +106,6 @@ fn setup(
     };
     Ok(Setup {
         unmodelled: Unmodelled::draw(unmodelled_deg, seed),
-        unmodelled_deg,
         encoder_noise_deg,
         truth,
         artifact,
