@@ -20,14 +20,17 @@ use trical_core::collision::{CollisionModel, CollisionWorkspace};
 use trical_core::observation::{
     DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
 };
-use trical_core::plan::{PlanOptions, plan};
+use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::sim::{self, Unmodelled};
 use trical_core::validate::{ErrorStats, position_errors, stats};
-use trical_core::{Artifact, Chain, IdentifyOptions, Joints, RobotModel, Workspace, identify};
-use trical_io::campaign::{self, CampaignSettings};
+use trical_core::{
+    Artifact, Chain, Identification, IdentifyOptions, Joints, ParamId, RobotModel, Workspace,
+    identify,
+};
+use trical_io::campaign::{self, CampaignSettings, Summary};
 use trical_io::plan_file::PlanFile;
 use trical_io::report::Report;
-use trical_io::simcell::SimCell;
+use trical_io::sim::in_process::SimCell;
 
 /// The shipped files, embedded (`crate::data`) so the demo runs from any folder with the
 /// binary alone.
@@ -97,17 +100,36 @@ fn random_poses(
     out
 }
 
-/// Run `trical demo`.
-pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
-    let nominal = parse(NOMINAL_TOML, "nominal model")?;
-    let truth = parse(THESIS_TOML, "thesis model")?;
-    let artifact = Artifact::from_toml_str(ARTIFACT_TOML)?;
+/// The demo's inputs: the embedded models, artifact and collision model, and the true
+/// robot's unmodelled errors.
+struct Inputs {
+    nominal: RobotModel,
+    truth: RobotModel,
+    artifact: Artifact,
+    cell: CollisionModel,
+    unmodelled: Unmodelled,
+}
+
+/// The embedded files, parsed.
+fn load_inputs(a: &DemoArgs) -> anyhow::Result<Inputs> {
     let cell_t: toml::Table = toml::from_str(CELL_TOML)?;
     let cell: CollisionModel = cell_t
         .get("collision")
         .cloned()
         .ok_or_else(|| anyhow::anyhow!("embedded cell has no [collision]"))?
         .try_into()?;
+    Ok(Inputs {
+        nominal: parse(NOMINAL_TOML, "nominal model")?,
+        truth: parse(THESIS_TOML, "thesis model")?,
+        artifact: Artifact::from_toml_str(ARTIFACT_TOML)?,
+        cell,
+        unmodelled: Unmodelled::draw(a.unmodelled_deg, a.seed),
+    })
+}
+
+/// The output folder, without the campaign files of an earlier demo (a demo never
+/// resumes).
+fn prepare_out(a: &DemoArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out)?;
     for f in ["measurements.csv", "session.mcap"] {
         let p = a.out.join(f);
@@ -115,43 +137,51 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             std::fs::remove_file(&p)?;
         }
     }
-    let unmodelled = Unmodelled::draw(a.unmodelled_deg, a.seed);
-    let mut rng = StdRng::seed_from_u64(a.seed.wrapping_mul(0x9e37_79b9));
-    let n_validation = if a.short { 150 } else { 500 };
-    let say = |s: &str| log::info!("{s}");
-    let hidden = crate::progress::hidden(json);
+    Ok(())
+}
 
-    say(&format!(
-        "trical demo: simulated KR6 R700 sixx = thesis Table 5.1 + cyclic joint errors up to {}° + tracker noise {} mm (seed {})",
-        a.unmodelled_deg, a.tracker_noise_mm, a.seed
-    ));
-    // 1. Plan.
+/// Step 1: plan the probe poses and write plan.json.
+fn plan_step(a: &DemoArgs, inp: &Inputs, hidden: bool) -> anyhow::Result<(PlanFile, Plan)> {
     let mut o = PlanOptions {
         pool_orientations: if a.short { 2000 } else { 6000 },
         ..PlanOptions::default()
     };
     o.detmax.seed = a.seed;
     let mut bars = crate::progress::Stages::new(hidden);
-    let p = plan(&nominal, &artifact, &cell, &o, &mut |s, d, t| {
-        bars.update(s, d, t)
-    })?;
+    let p = plan(
+        &inp.nominal,
+        &inp.artifact,
+        &inp.cell,
+        &o,
+        &mut |s, d, t| bars.update(s, d, t),
+    )?;
     bars.finish();
-    let plan_file = PlanFile::new(&nominal.name, &p);
+    let plan_file = PlanFile::new(&inp.nominal.name, &p);
     plan_file.write(&a.out.join("plan.json"))?;
-    say(&format!(
+    log::info!(
         "planned {} poses from a pool of {} (O1 {:.4})",
         plan_file.poses.len(),
         p.pool_size,
         p.observability.O1
-    ));
-    // 2. Measure, through the campaign runner.
+    );
+    Ok((plan_file, p))
+}
+
+/// Step 2: measure the plan on the in-process simulated cell through the campaign
+/// runner; the summary and the simulated motion time, s.
+fn measure_step(
+    a: &DemoArgs,
+    inp: &Inputs,
+    plan_file: &PlanFile,
+    hidden: bool,
+) -> anyhow::Result<(Summary, f64)> {
     let home = plan_file
         .poses
         .first()
         .map(|p| p.approach_deg.map(f64::to_radians))
         .unwrap_or([0.0; 6]);
-    let sim_cell = SimCell::new(&truth, &artifact, home, a.seed);
-    sim_cell.set_unmodelled(unmodelled);
+    let sim_cell = SimCell::new(&inp.truth, &inp.artifact, home, a.seed);
+    sim_cell.set_unmodelled(inp.unmodelled);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
@@ -161,7 +191,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         campaign::run(
             &mut r,
             &mut pr,
-            &plan_file,
+            plan_file,
             &a.out,
             &CampaignSettings::default(),
             false,
@@ -177,54 +207,86 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         .await
     })?;
     bar.finish_and_clear();
-    say(&format!(
-        "measured {} poses, {} centring moves ({:.0} s of simulated motion)",
+    let motion_s = sim_cell.motion_seconds();
+    log::info!(
+        "measured {} poses, {} centring moves ({motion_s:.0} s of simulated motion)",
         summary.measured,
         summary.centering_moves,
-        sim_cell.motion_seconds()
-    ));
-    // 3. Identify from the file, as a user would.
+    );
+    Ok((summary, motion_s))
+}
+
+/// Step 3: identify from the measurement file, as a user would; write calibrated.toml
+/// and report.json.
+fn identify_step(
+    a: &DemoArgs,
+    inp: &Inputs,
+    summary: &Summary,
+) -> anyhow::Result<(Identification, Report, Vec<ParamId>)> {
     let meas = trical_io::measurements::read_ball_csv(&summary.csv)?;
-    let obs = ball_observations(&artifact, &meas, DEFAULT_SIGMA_BALL_MM)?;
-    let params = nominal.identified_parameters();
-    let id = identify(&nominal, &obs, &params, &IdentifyOptions::default())?;
+    let obs = ball_observations(&inp.artifact, &meas, DEFAULT_SIGMA_BALL_MM)?;
+    let params = inp.nominal.identified_parameters();
+    let id = identify(&inp.nominal, &obs, &params, &IdentifyOptions::default())?;
     let report = Report::new(&id, &obs);
     trical_io::write_atomic(
         &a.out.join("calibrated.toml"),
         id.model.to_toml_string().as_bytes(),
     )?;
     trical_io::write_atomic(&a.out.join("report.json"), report.to_json().as_bytes())?;
-    say(&format!(
+    log::info!(
         "identified {} parameters: residual RMS {:.4} mm after {} iterations",
         params.len(),
         id.rms_mm,
         id.iterations
-    ));
-    // 4. Validation poses measured by a simulated laser tracker.
-    let vq = random_poses(&nominal, &cell, n_validation, &mut rng);
-    let validation =
-        sim::tracker_points_at(&truth, &vq, &unmodelled, a.tracker_noise_mm, a.seed + 1);
+    );
+    Ok((id, report, params))
+}
+
+/// The position errors of the four models on the validation poses and their statistics:
+/// nominal, TriCal-calibrated, tracker-calibrated, the true model (the floor).
+struct Validation {
+    errors: [Vec<f64>; 4],
+    stats: [ErrorStats; 4],
+}
+
+/// Steps 4 and 5: validation poses measured by a simulated laser tracker, and a tracker
+/// calibration on 80 other poses for Table 5.3; writes validation-points.csv and
+/// tracker-calibrated.toml.
+fn validate_step(
+    a: &DemoArgs,
+    inp: &Inputs,
+    calibrated: &RobotModel,
+    params: &[ParamId],
+) -> anyhow::Result<Validation> {
+    let mut rng = StdRng::seed_from_u64(a.seed.wrapping_mul(0x9e37_79b9));
+    let n_validation = if a.short { 150 } else { 500 };
+    let vq = random_poses(&inp.nominal, &inp.cell, n_validation, &mut rng);
+    let tracker = |qs: &[Joints], seed| {
+        sim::tracker_points_at(&inp.truth, qs, &inp.unmodelled, a.tracker_noise_mm, seed)
+    };
+    let validation = tracker(&vq, a.seed + 1);
     trical_io::measurements::write_point_csv(&a.out.join("validation-points.csv"), &validation)?;
-    // 5. A laser-tracker calibration on other poses, for Table 5.3.
-    let tq = random_poses(&nominal, &cell, 80, &mut rng);
-    let tracker_pts =
-        sim::tracker_points_at(&truth, &tq, &unmodelled, a.tracker_noise_mm, a.seed + 2);
+    let tq = random_poses(&inp.nominal, &inp.cell, 80, &mut rng);
+    let tracker_pts = tracker(&tq, a.seed + 2);
     let tracker_id = identify(
-        &nominal,
+        &inp.nominal,
         &point_observations(&tracker_pts, DEFAULT_SIGMA_POINT_MM)?,
-        &params,
+        params,
         &IdentifyOptions::default(),
     )?;
     trical_io::write_atomic(
         &a.out.join("tracker-calibrated.toml"),
         tracker_id.model.to_toml_string().as_bytes(),
     )?;
-    let e_nom = position_errors(&nominal, &validation);
-    let e_cal = position_errors(&id.model, &validation);
-    let e_trk = position_errors(&tracker_id.model, &validation);
-    let e_floor = position_errors(&truth, &validation);
-    let (s_nom, s_cal, s_trk, s_floor) =
-        (stats(&e_nom), stats(&e_cal), stats(&e_trk), stats(&e_floor));
+    let errors = [&inp.nominal, calibrated, &tracker_id.model, &inp.truth]
+        .map(|m| position_errors(m, &validation));
+    let stats = [0, 1, 2, 3].map(|k| stats(&errors[k]));
+    Ok(Validation { errors, stats })
+}
+
+/// The result table (thesis Tables 5.2/5.3 layout) with the floor and the verdict.
+fn table(v: &Validation) -> anyhow::Result<String> {
+    let [s_nom, s_cal, s_trk, s_floor] = &v.stats;
     let line = |label: &str, s: &ErrorStats, thesis: Option<(f64, f64, f64)>| {
         let t = thesis.map_or(String::new(), |(m, x, d)| {
             format!("   (thesis {m:.3} / {x:.3} / {d:.3})")
@@ -234,7 +296,6 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             s.mean, s.max, s.std
         )
     };
-    // The table is the result: built here, printed at the end unless --json.
     let mut out = String::new();
     writeln!(out)?;
     writeln!(
@@ -242,21 +303,21 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         "Position errors on {} validation poses (mm)      mean     max     std",
         s_nom.n
     )?;
-    writeln!(out, "{}", line("nominal model", &s_nom, Some(THESIS[0])))?;
+    writeln!(out, "{}", line("nominal model", s_nom, Some(THESIS[0])))?;
     writeln!(
         out,
         "{}",
-        line("calibrated, TriCal (80 poses)", &s_cal, Some(THESIS[1]))
+        line("calibrated, TriCal (80 poses)", s_cal, Some(THESIS[1]))
     )?;
     writeln!(
         out,
         "{}",
-        line("calibrated, laser tracker (80)", &s_trk, Some(THESIS[2]))
+        line("calibrated, laser tracker (80)", s_trk, Some(THESIS[2]))
     )?;
     writeln!(
         out,
         "{}",
-        line("floor: the true model itself", &s_floor, None)
+        line("floor: the true model itself", s_floor, None)
     )?;
     writeln!(out)?;
     writeln!(
@@ -281,18 +342,31 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             s_nom.n
         )?;
     }
-    let validation_json = serde_json::json!({
+    Ok(out)
+}
+
+/// validation.json's content.
+fn validation_json(a: &DemoArgs, v: &Validation) -> serde_json::Value {
+    let j = |s: &ErrorStats| serde_json::json!({"mean": s.mean, "max": s.max, "std": s.std, "rms": s.rms});
+    let [s_nom, s_cal, s_trk, s_floor] = &v.stats;
+    serde_json::json!({
         "n": s_nom.n,
-        "nominal": {"mean": s_nom.mean, "max": s_nom.max, "std": s_nom.std, "rms": s_nom.rms},
-        "calibrated": {"mean": s_cal.mean, "max": s_cal.max, "std": s_cal.std, "rms": s_cal.rms},
-        "tracker_calibrated": {"mean": s_trk.mean, "max": s_trk.max, "std": s_trk.std, "rms": s_trk.rms},
-        "floor": {"mean": s_floor.mean, "max": s_floor.max, "std": s_floor.std, "rms": s_floor.rms},
+        "nominal": j(s_nom),
+        "calibrated": j(s_cal),
+        "tracker_calibrated": j(s_trk),
+        "floor": j(s_floor),
         "seed": a.seed,
-    });
-    trical_io::write_atomic(
-        &a.out.join("validation.json"),
-        serde_json::to_string_pretty(&validation_json)?.as_bytes(),
-    )?;
+    })
+}
+
+/// Write report.html.
+fn write_html(
+    a: &DemoArgs,
+    plan: (&PlanFile, &Plan),
+    v: &Validation,
+    report: &Report,
+) -> anyhow::Result<()> {
+    let [s_nom, s_cal, s_trk, s_floor] = v.stats;
     let page = crate::report_html::Page {
         title: "trical calibration report — simulated KUKA KR6 R700 sixx".into(),
         context: vec![
@@ -302,8 +376,8 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             ),
             format!(
                 "{} TriCal poses planned by DETMAX on O1 from a pool of {}; validated on {} random collision-free poses.",
-                plan_file.poses.len(),
-                p.pool_size,
+                plan.0.poses.len(),
+                plan.1.pool_size,
                 s_nom.n
             ),
         ],
@@ -313,45 +387,73 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             ("calibrated, laser tracker".into(), s_trk),
             ("floor (true model)".into(), s_floor),
         ],
-        nominal_errors: &e_nom,
-        calibrated_errors: &e_cal,
-        report: &report,
+        nominal_errors: &v.errors[0],
+        calibrated_errors: &v.errors[1],
+        report,
     };
     trical_io::write_atomic(
         &a.out.join("report.html"),
         crate::report_html::render(&page).as_bytes(),
     )?;
-    writeln!(
-        out,
-        "\nwritten to {}: plan.json measurements.csv session.mcap calibrated.toml report.json validation.json report.html",
-        a.out.display()
+    Ok(())
+}
+
+/// The files the demo writes, in its output folder.
+const FILES: [&str; 9] = [
+    "plan.json",
+    "measurements.csv",
+    "session.mcap",
+    "calibrated.toml",
+    "report.json",
+    "validation-points.csv",
+    "validation.json",
+    "tracker-calibrated.toml",
+    "report.html",
+];
+
+/// Run `trical demo`: plan, measure, identify, validate, report — each a step above.
+pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
+    let inp = load_inputs(a)?;
+    prepare_out(a)?;
+    let hidden = crate::progress::hidden(json);
+    log::info!(
+        "trical demo: simulated KR6 R700 sixx = thesis Table 5.1 + cyclic joint errors up to {}° + tracker noise {} mm (seed {})",
+        a.unmodelled_deg,
+        a.tracker_noise_mm,
+        a.seed
+    );
+    let (plan_file, p) = plan_step(a, &inp, hidden)?;
+    let (summary, motion_s) = measure_step(a, &inp, &plan_file, hidden)?;
+    let (id, report, params) = identify_step(a, &inp, &summary)?;
+    let v = validate_step(a, &inp, &id.model, &params)?;
+    let validation = validation_json(a, &v);
+    trical_io::write_atomic(
+        &a.out.join("validation.json"),
+        serde_json::to_string_pretty(&validation)?.as_bytes(),
     )?;
+    write_html(a, (&plan_file, &p), &v, &report)?;
     if !json {
+        let mut out = table(&v)?;
+        writeln!(
+            out,
+            "\nwritten to {}: plan.json measurements.csv session.mcap calibrated.toml report.json validation.json report.html",
+            a.out.display()
+        )?;
         return crate::output::text(&out);
     }
-    let files: Vec<String> = [
-        "plan.json",
-        "measurements.csv",
-        "session.mcap",
-        "calibrated.toml",
-        "report.json",
-        "validation-points.csv",
-        "validation.json",
-        "tracker-calibrated.toml",
-        "report.html",
-    ]
-    .iter()
-    .map(|f| a.out.join(f).display().to_string())
-    .collect();
+    let files: Vec<String> = FILES
+        .iter()
+        .map(|f| a.out.join(f).display().to_string())
+        .collect();
     crate::output::json_line(&serde_json::json!({
         "out": a.out.display().to_string(),
         "files": files,
         "plan": {"poses": plan_file.poses.len(), "pool_size": p.pool_size,
                  "O1": p.observability.O1},
         "measure": {"measured": summary.measured, "centering_moves": summary.centering_moves,
-                    "motion_s": sim_cell.motion_seconds()},
+                    "motion_s": motion_s},
         "identify": {"parameters": params.len(), "iterations": id.iterations,
                      "residual_rms_mm": id.rms_mm},
-        "validation": validation_json,
+        "validation": validation,
     }))
 }
