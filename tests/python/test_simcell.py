@@ -244,3 +244,22 @@ def test_served_cell_measures_over_sockets_and_ptys(
     # The served controller adds 1e-4° repeatability per move and the display rounds to
     # 1 µm: the equation holds to a few hundredths.
     assert ball_misses(truth, artifact, run.measurements).max() < 0.05
+
+
+def test_a_cell_without_collision_runs_the_sim_but_cannot_plan(
+    cell_path: Path, nominal: trical.Robot, artifact: trical.Artifact, tmp_path: Path
+) -> None:
+    """`[collision]` is optional (io's one cell setup): the simulated cell runs from such a
+    file, and planning says what it lacks, naming the file."""
+    text = cell_path.read_text()
+    text = text[: text.index("[collision]")]
+    for rel in ("../robots/", "../artifacts/"):
+        text = text.replace(f'"{rel}', f'"{(cell_path.parent / rel).resolve()}/')
+    bare = tmp_path / "bare-cell.toml"
+    bare.write_text(text)
+    c = trical.Cell.from_toml(bare)
+    assert c.boxes == [] and c.table_z_mm is None
+    with trical.SimCell.from_cell(bare, seed=2) as cell:
+        assert cell.seed == 2
+    with pytest.raises(trical.ModelError, match=r"bare-cell.toml has no \[collision\] section"):
+        trical.plan(nominal, artifact, bare, per_ball=3, pool=200, seed=0)
