@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use tokio_serial::SerialStream;
 use trical_core::collision::CollisionModel;
-use trical_core::sim::physics::HOME_DEG;
+use trical_core::sim::physics::{CellPhysics, HOME_DEG, PhysicsOptions};
 use trical_core::{Artifact, RobotModel};
 
 use crate::campaign::CampaignSettings;
@@ -390,8 +390,16 @@ impl Cell {
         let settings = self.campaign_settings(opts.accept_below_mm);
         if self.robot.driver == "sim" {
             let (truth, artifact) = self.sim_truth()?;
-            let home = opts.home_deg.unwrap_or(HOME_DEG).map(f64::to_radians);
-            let sim = SimCell::new(&truth, &artifact, home, opts.seed);
+            // Degrees straight into the physics: no radian round trip in the joints.
+            let sim = SimCell::with_physics(CellPhysics::new(
+                &truth,
+                Some(&artifact),
+                opts.home_deg.unwrap_or(HOME_DEG),
+                PhysicsOptions {
+                    seed: opts.seed,
+                    ..PhysicsOptions::default()
+                },
+            ));
             return Ok(Connected {
                 robot: CellRobot::Sim(sim.clone()),
                 probe: CellProbe::Sim(sim.clone()),
@@ -423,6 +431,51 @@ mod tests {
         assert_eq!(c.collision().unwrap().boxes.len(), 2);
         crate::read_robot(&c.robot.model).unwrap();
         crate::read_artifact(&c.artifact.file).unwrap();
+    }
+
+    #[test]
+    fn a_cell_without_collision_connects_but_cannot_plan() {
+        let dir = tempfile::tempdir().unwrap();
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+        let good = std::fs::read_to_string(data.join("cells/thesis-cell.toml")).unwrap();
+        let bare = good[..good.find("[collision]").unwrap()]
+            .replace("\"../", &format!("\"{}/", data.display()));
+        let p = dir.path().join("bare.toml");
+        std::fs::write(&p, bare).unwrap();
+        let c = Cell::read(&p).unwrap();
+        assert!(c.collision.is_none());
+        let e = c.collision().unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "cell file {} has no [collision] section, which planning needs",
+                p.display()
+            )
+        );
+        // The simulated cell connects with its own probe and the file's centring.
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        let home = [10.0, -80.0, 85.0, 0.0, 40.0, 5.0];
+        let mut conn = rt
+            .block_on(c.connect(&ConnectOptions {
+                seed: 3,
+                home_deg: Some(home),
+                accept_below_mm: Some(0.01),
+            }))
+            .unwrap();
+        assert!(conn.sim.is_some());
+        assert_eq!(conn.settings.centering.tolerance_mm, 3.0e-3);
+        assert_eq!(conn.settings.centering.accept_below_mm, Some(0.01));
+        let q = rt.block_on(conn.robot.joints()).unwrap();
+        assert_eq!(q, home);
+        // Mastering needs real indicators.
+        let e = c.open_probe().unwrap_err().to_string();
+        assert!(
+            e.contains("bare.toml") && e.contains("mastered by construction"),
+            "{e}"
+        );
     }
 
     #[test]
