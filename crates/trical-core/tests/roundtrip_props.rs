@@ -21,7 +21,7 @@ fn num(m: f64) -> impl Strategy<Value = f64> {
             2.0_f64.sqrt(),
             1e-300,
             -5e-324,
-            123_456_789.123_456_78,
+            m * 0.987_654_321_098_765_4,
             m,
             -m,
         ]),
@@ -185,7 +185,7 @@ proptest! {
                 .map(|(id, xyz_mm)| Ball { id, xyz_mm })
                 .collect(),
         };
-        prop_assert!(a.validate().is_ok());
+        prop_assert!(a.validate().is_ok(), "{:?}", a.validate());
         let text = a.to_toml_string();
         let back = Artifact::from_toml_str(&text)
             .map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
