@@ -642,3 +642,70 @@ fn the_csv_joints_are_the_controller_readback_bit_for_bit_and_match_the_mcap() {
         assert!((m.q[0] - deg.to_radians()).abs() <= 1e-15 * deg.to_radians().abs().max(1.0));
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn readback_faults_injected_in_the_virtual_controller_are_device_faults() {
+    use trical_io::kvp::client::{KvpClient, KvpOptions};
+    use trical_io::kvp::link::{KrlOptions, KrlRobot};
+    use trical_io::kvp::virtual_controller::{Fault, VcOptions, VirtualController};
+    let (nominal, truth, art, plan) = small_plan(4);
+    for fault in [Fault::FrozenAxisAct(true), Fault::AxisActA1(Some(1e308))] {
+        let vc = VirtualController::start(
+            truth.clone(),
+            VcOptions {
+                time_scale: 1000.0,
+                ..VcOptions::default()
+            },
+        )
+        .await
+        .unwrap();
+        vc.inject(fault);
+        let client = KvpClient::connect_with(
+            vc.addr(),
+            KvpOptions {
+                timeout: Duration::from_secs(1),
+                keepalive: None,
+                first_id: 1,
+            },
+        )
+        .await
+        .unwrap();
+        let mut robot = KrlRobot::new(
+            client,
+            KrlOptions {
+                poll: Duration::from_millis(2),
+                motion_timeout: Duration::from_secs(10),
+            },
+        )
+        .await
+        .unwrap();
+        // The probe is never read: the readback fails after the first motion.
+        let mut probe = cell(&truth, &art, &plan, 1);
+        let dir = tempfile::tempdir().unwrap();
+        let e = campaign::run(
+            &mut robot,
+            &mut probe,
+            &CampaignInputs::new(&plan, &nominal, &art),
+            dir.path(),
+            &CampaignSettings::default(),
+            false,
+            Arc::new(AtomicBool::new(false)),
+            &mut |_| {},
+        )
+        .await
+        .unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                CampaignError::Device {
+                    pose: 1,
+                    source: DeviceError::Readback { .. },
+                    ..
+                }
+            ),
+            "{fault:?}: {e}"
+        );
+        assert!(recorded(dir.path()).is_empty());
+        vc.shutdown().await;
+    }
+}

@@ -107,6 +107,11 @@ pub enum Fault {
     /// Report the proxy's link to the controller as lost (status 0 on every request
     /// but `PING`) or restored.
     LinkLost(bool),
+    /// Freeze `$AXIS_ACT` at its current value (a broken encoder interface: the robot
+    /// moves, the readback does not), or unfreeze it.
+    FrozenAxisAct(bool),
+    /// Report this A1 in `$AXIS_ACT` (e.g. 1e308: a corrupted readback), or the truth.
+    AxisActA1(Option<f64>),
 }
 
 #[derive(Debug, Default)]
@@ -117,6 +122,8 @@ struct Faults {
     slow_delay: Duration,
     stale: u32,
     link_lost: bool,
+    frozen_axis: Option<[f64; 6]>,
+    a1: Option<f64>,
 }
 
 /// Counters of the virtual controller.
@@ -256,6 +263,7 @@ impl ControllerState {
 
     /// Inject a fault.
     pub fn inject(&self, fault: Fault) {
+        let now = lock(&self.shared.state).reported;
         let mut f = lock(&self.shared.faults);
         match fault {
             Fault::DropAllAfter(n) => f.drop_in = Some(n.max(1)),
@@ -266,6 +274,8 @@ impl ControllerState {
             }
             Fault::Stale(n) => f.stale = n,
             Fault::LinkLost(lost) => f.link_lost = lost,
+            Fault::FrozenAxisAct(frozen) => f.frozen_axis = frozen.then_some(now),
+            Fault::AxisActA1(a1) => f.a1 = a1,
         }
     }
 
@@ -305,7 +315,14 @@ impl Shared {
     fn read_var(&self, name: &str) -> Option<String> {
         let st = lock(&self.state);
         match name {
-            "$AXIS_ACT" => Some(format_axis(&st.reported)),
+            "$AXIS_ACT" => {
+                let f = lock(&self.faults);
+                let mut q = f.frozen_axis.unwrap_or(st.reported);
+                if let Some(a1) = f.a1 {
+                    q[0] = a1;
+                }
+                Some(format_axis(&q))
+            }
             "$POS_ACT" => {
                 // Relative to the robot's base (KUKA $BASE = robot root), mm and degrees,
                 // A B C = Rz Ry Rx.
