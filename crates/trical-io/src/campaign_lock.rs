@@ -9,11 +9,12 @@
 //!
 //! A lock file left behind by a run that was killed (kill -9, power loss) is stale: the OS
 //! lock is free, and if its pid is not alive on this host it is taken over, which the
-//! caller records. A free OS lock whose recorded pid is still alive (a file system without
+//! caller records. (The OS lock is `flock` on unix; elsewhere the lock is the file and
+//! its pid alone.) A free OS lock whose recorded pid is still alive (a file system without
 //! working file locks), or whose host is another machine (its pid cannot be checked), is
 //! not taken over: the user decides.
 
-use std::fs::{File, OpenOptions, TryLockError};
+use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -96,22 +97,19 @@ impl CampaignLock {
                 .truncate(false)
                 .open(&path)
                 .map_err(ioerr)?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(TryLockError::WouldBlock) => {
-                    return Err(LockError::Held {
-                        dir: dir.to_path_buf(),
-                        holder: read_holder(&mut file).unwrap_or_else(unknown_holder),
-                    });
-                }
-                Err(TryLockError::Error(cause)) => return Err(ioerr(cause)),
+            if !os_lock(&file).map_err(ioerr)? {
+                return Err(LockError::Held {
+                    dir: dir.to_path_buf(),
+                    holder: read_holder(&mut file).unwrap_or_else(unknown_holder),
+                });
             }
             if !same_file(&file, &path) {
                 continue;
             }
             let previous = read_holder(&mut file);
+            // With an OS lock held, a record of our own pid is a lock this process leaked.
             if let Some(h) = &previous
-                && h.pid != std::process::id()
+                && (h.pid != std::process::id() || !cfg!(unix))
                 && (h.host != host_name() || pid_alive(h.pid))
             {
                 return Err(LockError::Held {
@@ -155,10 +153,26 @@ impl Drop for CampaignLock {
     fn drop(&mut self) {
         // Remove while still holding the OS lock, so no other run sees our record free.
         let _ = std::fs::remove_file(&self.path);
-        if let Some(f) = self.file.take() {
-            let _ = f.unlock();
-        }
+        // Closing the file releases the OS lock.
+        self.file.take();
     }
+}
+
+/// Take the OS lock on `file` without waiting: whether it was free.
+#[cfg(unix)]
+fn os_lock(file: &File) -> std::io::Result<bool> {
+    use rustix::fs::{FlockOperation, flock};
+    match flock(file, FlockOperation::NonBlockingLockExclusive) {
+        Ok(()) => Ok(true),
+        Err(e) if e == rustix::io::Errno::WOULDBLOCK => Ok(false),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// No OS lock here: the file and its pid are the lock.
+#[cfg(not(unix))]
+fn os_lock(_file: &File) -> std::io::Result<bool> {
+    Ok(true)
 }
 
 fn unknown_holder() -> LockHolder {

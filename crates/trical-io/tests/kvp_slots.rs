@@ -30,9 +30,8 @@ async fn trickle(addr: std::net::SocketAddr, every: Duration, limit: Duration) -
             break;
         }
         // Closed by the controller: read gives 0 (or an error).
-        match tokio::time::timeout(every, s.read(&mut buf)).await {
-            Ok(Ok(0) | Err(_)) => break,
-            _ => {}
+        if let Ok(Ok(0) | Err(_)) = tokio::time::timeout(every, s.read(&mut buf)).await {
+            break;
         }
     }
     t0.elapsed()
