@@ -185,7 +185,11 @@ impl CampaignSettings {
     /// [`CenteringSettings::validate`]).
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         self.centering.validate()?;
-        positive("readback_tolerance_deg", self.readback_tolerance_deg, "°")?;
+        positive(
+            "robot.readback_tolerance_deg",
+            self.readback_tolerance_deg,
+            "°",
+        )?;
         positive("probe.stroke_mm", self.stroke_mm, "mm")?;
         for (field, v) in [
             ("travel_vel_percent", self.travel_vel_percent),

@@ -40,6 +40,11 @@ pub struct RobotSection {
     /// `driver = "sim"` only: the true robot the simulated cell moves (default: `model`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truth: Option<PathBuf>,
+    /// Largest difference between a PTP target and the joints the controller reports
+    /// after it, degrees (default 0.01°: ten times a small arm's repeatability). A
+    /// controller that reports otherwise is lying or not moving, and the campaign stops.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub readback_tolerance_deg: Option<f64>,
 }
 
 /// `[probe]`: the three indicators.
@@ -312,13 +317,10 @@ impl Cell {
                 ));
             }
         }
-        let c = &cell.centering;
-        if !(c.tolerance_um > 0.0 && c.max_step_mm > 0.0 && c.max_iterations > 0) {
-            return Err(bad(
-                "centering",
-                "tolerance, step limit and iteration limit must be positive".into(),
-            ));
-        }
+        // One rule for the settings: the campaign's own (finite, positive, in range).
+        cell.campaign_settings(None)
+            .validate()
+            .map_err(|e| bad(e.field, e.reason))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         for p in [&mut cell.robot.model, &mut cell.artifact.file]
             .into_iter()
@@ -358,6 +360,10 @@ impl Cell {
                 max_iterations: c.max_iterations,
                 accept_below_mm,
             },
+            readback_tolerance_deg: self
+                .robot
+                .readback_tolerance_deg
+                .unwrap_or(CampaignSettings::default().readback_tolerance_deg),
             ..CampaignSettings::default()
         }
     }
@@ -504,5 +510,44 @@ mod tests {
         .unwrap();
         let e = Cell::read(&p).unwrap_err().to_string();
         assert!(e.contains("clearance_mm"), "{e}");
+    }
+
+    #[test]
+    fn impossible_centring_and_readback_settings_are_refused_naming_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("cell.toml");
+        let good = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/cells/thesis-cell.toml"),
+        )
+        .unwrap();
+        let step = good
+            .lines()
+            .find(|l| l.trim_start().starts_with("max_step_mm"))
+            .unwrap();
+        for (bad, field) in [
+            ("max_step_mm = inf", "centering.max_step_mm"),
+            ("max_step_mm = nan", "centering.max_step_mm"),
+            ("max_step_mm = 0.0", "centering.max_step_mm"),
+        ] {
+            std::fs::write(&p, good.replace(step, bad)).unwrap();
+            let e = Cell::read(&p).unwrap_err().to_string();
+            assert!(e.contains("cell.toml") && e.contains(field), "{bad}: {e}");
+        }
+        let with = |v: &str| {
+            good.replacen(
+                "[robot]",
+                &format!("[robot]\nreadback_tolerance_deg = {v}"),
+                1,
+            )
+        };
+        std::fs::write(&p, with("-0.01")).unwrap();
+        let e = Cell::read(&p).unwrap_err().to_string();
+        assert!(e.contains("robot.readback_tolerance_deg"), "{e}");
+        std::fs::write(&p, with("0.05")).unwrap();
+        let c = Cell::read(&p).unwrap();
+        assert_eq!(c.campaign_settings(None).readback_tolerance_deg, 0.05);
+        std::fs::write(&p, &good).unwrap();
+        let c = Cell::read(&p).unwrap();
+        assert_eq!(c.campaign_settings(None).readback_tolerance_deg, 0.01);
     }
 }
