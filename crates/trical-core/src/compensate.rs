@@ -30,6 +30,7 @@ use crate::chain::{Chain, Joints};
 use crate::error::{CoreError, Result};
 use crate::frame::{Frame, rotation_angle};
 use crate::ik::{IkSolution, nearest_turn};
+use crate::jacobian::JacobianWorkspace;
 
 /// Slack (rad) of the limit check of joint targets: a value printed at the limit and
 /// read back must stay legal.
@@ -84,6 +85,9 @@ pub fn calibrated_joints(
 ) -> Result<Joints> {
     if let Some(r) = reference {
         check_joint_target(nominal, r)?;
+        if let Some(q) = continued_from(calibrated, nominal, desired, r) {
+            return Ok(q);
+        }
     }
     let sols = calibrated.ik(desired)?;
     let first = sols
@@ -110,6 +114,30 @@ pub fn calibrated_joints(
     };
     let same = pick(&mut sols.iter().filter(|s| Some(s.config) == config));
     Ok(same.or_else(|| pick(&mut sols.iter())).unwrap_or(first))
+}
+
+/// The calibrated joints reached by damped Newton from the reference joints `r`, when
+/// they stay inside the limits and in `r`'s arm configuration (where `r` has one).
+///
+/// Why first: the solution continued from the joints the program already holds is the
+/// one the robot would have taken. The analytic branches are ambiguous at a singular
+/// wrist (A5 = 0, the home posture of `config_globals.dat`), where picking among them
+/// moved a home posture compensated with identical models to another arm configuration.
+fn continued_from(
+    calibrated: &Chain,
+    nominal: &Chain,
+    desired: &Frame,
+    r: &Joints,
+) -> Option<Joints> {
+    let mut jw = JacobianWorkspace::new();
+    let q = calibrated.ik_numeric(desired, r, &mut jw).ok()?;
+    if !calibrated.within_limits(&q) {
+        return None;
+    }
+    match (nominal.configuration(r), calibrated.configuration(&q)) {
+        (Ok(a), Ok(b)) if a != b => None,
+        _ => Some(q),
+    }
 }
 
 /// The fake world pose of a desired world TCP pose, and the calibrated joints it

@@ -210,3 +210,29 @@ fn pose_targets_in_program_numbers_relative_to_the_base() {
     }
     assert_eq!(&same.pose[3..], &v[3..]);
 }
+
+/// The home posture of `data/krl/config_globals.dat` sits on the wrist singularity
+/// (A5 = 0), where the analytic IK's branches are ambiguous; compensating it with
+/// identical models once moved it to another arm configuration (A2 2.4°, A3 −79°, A5
+/// 77°; found by the KRL fuzz target). With identical models every joint target must
+/// come back as it was, on and next to the singularity, and with a calibrated model the
+/// compensated joints stay next to the target, in its configuration.
+#[test]
+fn joint_targets_at_the_singular_wrist_stay_in_their_configuration() {
+    let nominal = Chain::new(&common::nominal());
+    let truth = Chain::new(&common::thesis());
+    for a5 in [0.0, 1e-7, -1e-4, 0.5] {
+        let q: Joints = [0.0, -90.0, 90.0, 0.0, a5, 0.0].map(f64::to_radians);
+        let (qc, _) = fake_joints(&nominal, &nominal, &q).unwrap();
+        assert!(max_dist(&qc, &q) < 1e-9, "A5 = {a5}°: {qc:?}");
+        let (qt, desired) = fake_joints(&truth, &nominal, &q).unwrap();
+        // Same place on the true robot, and the arm (A1–A3) where the model errors put it;
+        // on the singularity itself A4 and A6 may turn freely against each other.
+        assert!((truth.tcp(&qt).p - desired.p).norm() < 1e-6, "A5 = {a5}°");
+        let arm = |v: &Joints| [v[0], v[1], v[2], 0.0, 0.0, 0.0];
+        assert!(
+            max_dist(&arm(&qt), &arm(&q)) < 1.0_f64.to_radians(),
+            "A5 = {a5}°: {qt:?}"
+        );
+    }
+}

@@ -89,21 +89,15 @@ fn robot_model_toml() {
         // A corpus of refusals would fuzz only the first few lines of the parser.
         RobotModel::from_toml_str(std::str::from_utf8(c).unwrap()).unwrap();
     }
-    // Issue 12 (inputs outside the physical range, `world_up 1e300`): while the reader
-    // still accepts this file, accepted models with a zero up vector are that bug and
-    // are counted, not failed; once it refuses it, they fail the target.
+    // Found by this target: an up vector whose norm overflows was read as [0, 0, 0].
     let nominal = std::str::from_utf8(&corpus[0]).unwrap();
-    let known_up_overflow =
-        RobotModel::from_toml_str(&with_up(nominal, "[0.0, 1e300, 1e300]")).is_ok();
+    assert!(RobotModel::from_toml_str(&with_up(nominal, "[0.0, 1e300, 1e300]")).is_err());
     let r = run(
         "robot_toml",
         1,
         &corpus,
         TOML_TOKENS,
         |input| match RobotModel::from_toml_str(&lossy(input)) {
-            Ok(m) if known_up_overflow && !unit(m.gravity.world_up) => {
-                Outcome::Known("an up vector whose norm overflows is accepted as [0, 0, 0]")
-            }
             Ok(m) => {
                 check_robot(&m);
                 Outcome::Accepted
@@ -137,6 +131,11 @@ fn with_up(model: &str, up: &str) -> String {
 
 /// What an accepted model must be: finite, valid, and the same after a write and a read.
 fn check_robot(m: &RobotModel) {
+    assert!(
+        unit(m.gravity.world_up),
+        "up vector {:?}",
+        m.gravity.world_up
+    );
     for j in &m.joints {
         assert!(
             all_finite(

@@ -432,42 +432,9 @@ fn rewritten(r: &krl_file::LiteralReport) -> bool {
     })
 }
 
-/// A joint target whose A5 is within this of 0° is at the wrist singularity.
-const WRIST_SINGULAR_DEG: f64 = 1e-6;
-
-const SINGULAR_WRIST: &str = "a joint target at the wrist singularity (A5 = 0) is moved to \
-     another configuration by a compensation with identical models";
-
-/// Whether compensating `PTP {A1 0,A2 -90,A3 90,A4 0,A5 0,A6 0}` (the home posture of
-/// `config_globals.dat`) with identical models still changes it: while it does, the
-/// fuzz target counts such changes as that bug instead of failing on them.
-fn singular_wrist_is_moved(nominal: &Chain) -> bool {
-    let text = "PTP {A1 0,A2 -90,A3 90,A4 0,A5 0,A6 0}\n";
-    krl_file::compensate_text(text, nominal, nominal).0 != text
-}
-
-const ILLEGAL_TARGET: &str = "a joint target outside the joint limits (A1 500) is \
-     rewritten into a legal motion (issue 12, item 6)";
-
-/// Whether compensating `PTP {A1 500,…}` with identical models still gives it new
-/// values (A1 140°, the same modulo 360°, so the text happens to stay) instead of
-/// reporting it.
-fn illegal_target_is_rewritten(nominal: &Chain) -> bool {
-    let text = "PTP {A1 500,A2 -90,A3 90,A4 0,A5 30,A6 0}\n";
-    let (_, reports) = krl_file::compensate_text(text, nominal, nominal);
-    reports.iter().any(|r| r.error.is_none())
-}
-
 #[test]
 fn krl_file_literals() {
-    let model = std::fs::read_to_string(data("robots/kr6-r700-sixx.toml")).unwrap();
-    let limits = RobotModel::from_toml_str(&model)
-        .unwrap()
-        .joints
-        .map(|j| j.limits_deg);
     let nominal = chain("robots/kr6-r700-sixx.toml");
-    let known_singular_wrist = singular_wrist_is_moved(&nominal);
-    let known_illegal = illegal_target_is_rewritten(&nominal);
     let r = run("krl_file", 16, &krl_corpus(), KRL_TOKENS, |input| {
         let text = lossy(input);
         let lits = krl_file::find_literals(&text);
@@ -513,27 +480,6 @@ fn krl_file_literals() {
         if same != text {
             let changed: Vec<&krl_file::LiteralReport> =
                 reports.iter().filter(|r| rewritten(r)).collect();
-            // The known bug: joint targets at the wrist singularity.
-            let singular_wrist = |r: &&krl_file::LiteralReport| {
-                r.kind == krl_file::LiteralKind::Axis
-                    && r.old.is_some_and(|q| q[4].abs() < WRIST_SINGULAR_DEG)
-            };
-            // Issue 12, item 6: an illegal joint target is rewritten into a legal one.
-            let illegal = |r: &&krl_file::LiteralReport| {
-                r.kind == krl_file::LiteralKind::Axis
-                    && r.old.is_some_and(|q| {
-                        (0..6).any(|k| !(limits[k][0]..=limits[k][1]).contains(&q[k]))
-                    })
-            };
-            if known_singular_wrist && changed.iter().all(singular_wrist) {
-                return Outcome::Known(SINGULAR_WRIST);
-            }
-            if known_illegal
-                && changed.iter().all(|r| illegal(r) || singular_wrist(r))
-                && changed.iter().any(illegal)
-            {
-                return Outcome::Known(ILLEGAL_TARGET);
-            }
             let text: Vec<String> = changed
                 .iter()
                 .map(|r| format!("line {} {:?}: {:?} -> {:?}", r.line, r.kind, r.old, r.new))
@@ -694,18 +640,8 @@ fn sylvac_corpus() -> Vec<Vec<u8>> {
     .collect()
 }
 
-/// Issue 12 (indicator values beyond the stroke are a device fault): while a reply of
-/// 400 digits still reads as an infinite reading, accepted infinite readings are that bug
-/// and are counted, not failed; once it is refused, they fail the target.
-fn infinite_reading_is_accepted() -> bool {
-    protocol::parse_value(&format!("+1{}.0\r", "0".repeat(400))).is_ok()
-}
-
-const INFINITE_READING: &str = "a reply of more than 308 digits reads as an infinite value";
-
 #[test]
 fn sylvac_replies() {
-    let known = infinite_reading_is_accepted();
     let r = run(
         "sylvac",
         19,
@@ -714,7 +650,6 @@ fn sylvac_replies() {
         |input| {
             let mut accepted = false;
             match protocol::parse_value(&lossy(input)) {
-                Ok(v) if known && v.is_infinite() => return Outcome::Known(INFINITE_READING),
                 Ok(v) => {
                     assert!(v.is_finite(), "accepted the reading {v}");
                     accepted = true;
@@ -726,9 +661,6 @@ fn sylvac_replies() {
                 lb.extend(chunk);
                 while let Some(line) = lb.next_line() {
                     if let Ok(v) = protocol::parse_value(&line) {
-                        if known && v.is_infinite() {
-                            return Outcome::Known(INFINITE_READING);
-                        }
                         assert!(v.is_finite(), "accepted the reading {v}");
                     }
                 }

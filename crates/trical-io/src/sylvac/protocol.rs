@@ -59,11 +59,18 @@ pub fn parse_value(line: &str) -> Result<f64, SylvacError> {
     if !well_formed {
         return Err(SylvacError::Garbage(t.chars().take(40).collect()));
     }
+    // No dial indicator reads a metre: a longer number (a line of 300 digits parses to
+    // infinity) is line noise, not a reading. The stroke itself is the campaign's check.
     digits
         .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite() && *v <= MAX_READING_MM)
         .map(|v| sign * v)
-        .map_err(|_| SylvacError::Garbage(t.into()))
+        .ok_or_else(|| SylvacError::Garbage(t.chars().take(40).collect()))
 }
+
+/// The largest magnitude a reply may carry, mm (far beyond any indicator's stroke).
+pub const MAX_READING_MM: f64 = 1000.0;
 
 /// Collects bytes from a serial line and yields CR-terminated lines.
 #[derive(Debug, Default, Clone)]
@@ -137,6 +144,17 @@ pub fn ball_in_tcp(readings: &[f64; 3], axes: &[Axis; 3]) -> Option<[f64; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_number_no_indicator_can_read_is_garbage_not_infinity() {
+        let long = format!("+{}.0", "9".repeat(320));
+        assert!(matches!(parse_value(&long), Err(SylvacError::Garbage(_))));
+        assert!(matches!(
+            parse_value("-1000.001"),
+            Err(SylvacError::Garbage(_))
+        ));
+        assert_eq!(parse_value("-999.5\r").unwrap(), -999.5);
+    }
 
     #[test]
     fn values_and_errors_of_protocols_md() {
