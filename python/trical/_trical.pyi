@@ -824,11 +824,12 @@ class Plan:
         "singular", "contact", "unreachable"}`` → count."""
 
     @property
-    def observability(self) -> dict[str, float]:
+    def observability(self) -> dict[str, float] | None:
         """O1…O5 of the chosen set, ``{"O1": …, …, "O5": …}``, the Jacobian's columns
         scaled by their RMS over the whole pool (the scaling DETMAX compared subsets
         with; :func:`observability` of :attr:`probe_deg` scales by these poses only and
-        so differs slightly)."""
+        so differs slightly). None for a plan file from another tool, which need carry
+        only ``poses``."""
 
     @property
     def travel_s(self) -> float:

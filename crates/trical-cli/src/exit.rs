@@ -111,6 +111,7 @@ fn campaign_code(e: &CampaignError) -> u8 {
         | CampaignError::NotACampaign { .. }
         | CampaignError::Mismatch { .. }
         | CampaignError::UnknownBall { .. }
+        | CampaignError::TargetOutsideLimits { .. }
         | CampaignError::Settings(_) => INPUT,
     }
 }

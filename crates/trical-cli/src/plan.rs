@@ -77,17 +77,18 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
         "pool {} candidate poses (rejected: joint limits {}, collision {}, singular {}, contact {}, unreachable {})",
         file.pool_size, r.joint_limits, r.collision, r.singular, r.contact, r.unreachable
     )?;
-    let ob = &file.observability;
-    writeln!(
-        out,
-        "{} poses chosen by DETMAX: O1 {:.4e}, O2 {:.3e}, O3 {:.3e}, O4 {:.3e}, O5 {:.3e}",
-        file.poses.len(),
-        ob.O1,
-        ob.O2,
-        ob.O3,
-        ob.O4,
-        ob.O5
-    )?;
+    if let Some(ob) = &file.observability {
+        writeln!(
+            out,
+            "{} poses chosen by DETMAX: O1 {:.4e}, O2 {:.3e}, O3 {:.3e}, O4 {:.3e}, O5 {:.3e}",
+            file.poses.len(),
+            ob.O1,
+            ob.O2,
+            ob.O3,
+            ob.O4,
+            ob.O5
+        )?;
+    }
     writeln!(
         out,
         "travel at full speed {:.1} s; plan written to {}",

@@ -133,6 +133,17 @@ pub enum CampaignError {
         /// The artifact's ball ids.
         known: Vec<u32>,
     },
+    /// A planned target lies outside the robot model's joint limits (refused before any
+    /// motion: a plan made for another robot, or edited by hand).
+    #[error("plan pose {pose}: the {which} target: {source}")]
+    TargetOutsideLimits {
+        /// Plan index (1-based).
+        pose: usize,
+        /// `probe` or `approach`.
+        which: &'static str,
+        /// Which joint, by how much.
+        source: trical_core::CoreError,
+    },
     /// A setting is outside its range (refused before any motion).
     #[error("campaign settings: {0}")]
     Settings(#[from] InvalidSetting),
@@ -232,7 +243,9 @@ impl<'a> CampaignInputs<'a> {
         }
     }
 
-    /// Refuse what cannot be run before anything moves: bad settings, unknown balls.
+    /// Refuse what cannot be run before anything moves: bad settings, unknown balls,
+    /// targets outside the joint limits (no margin: the controller's own limits are the
+    /// model's, and a plan's targets were chosen inside them).
     fn check(&self, settings: &CampaignSettings) -> Result<(), CampaignError> {
         settings.validate()?;
         let known: Vec<u32> = self.artifact.balls.iter().map(|b| b.id).collect();
@@ -243,6 +256,16 @@ impl<'a> CampaignInputs<'a> {
                     ball: p.ball,
                     known,
                 });
+            }
+            for (which, q) in [("probe", &p.probe_deg), ("approach", &p.approach_deg)] {
+                let q_rad = q.map(f64::to_radians);
+                trical_core::model::check_joints_within_limits(self.model, &q_rad, 0.0).map_err(
+                    |source| CampaignError::TargetOutsideLimits {
+                        pose: i + 1,
+                        which,
+                        source,
+                    },
+                )?;
             }
         }
         Ok(())

@@ -47,17 +47,23 @@ pub struct PlannedPose {
     pub approach_deg: [f64; 6],
 }
 
-/// The file.
+/// The file. Only `poses` is required: a plan made by another tool may carry none of
+/// the planner's metadata (then the robot name is empty, the pool counts are 0 and the
+/// observability is absent).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanFile {
     /// Robot name.
+    #[serde(default)]
     pub robot: String,
     /// Candidates in the pool.
+    #[serde(default)]
     pub pool_size: usize,
     /// Rejections by reason.
+    #[serde(default)]
     pub rejected: Rejected,
-    /// O1…O5 of the chosen set.
-    pub observability: Observability,
+    /// O1…O5 of the chosen set (absent in a plan from another tool).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observability: Option<Observability>,
     /// Estimated travel time through the poses at full speed, s.
     #[serde(default)]
     pub travel_s: f64,
@@ -72,7 +78,7 @@ impl PlanFile {
             robot: robot.into(),
             pool_size: p.pool_size,
             rejected: p.rejected.into(),
-            observability: p.observability,
+            observability: Some(p.observability),
             travel_s: p.travel_s,
             poses: p
                 .poses
@@ -119,5 +125,33 @@ impl PlanFile {
             }
         }
         Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_from_another_tool_needs_only_its_poses() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("plan.json");
+        let q = "[0.0, -90.0, 90.0, 0.0, 30.0, 0.0]";
+        std::fs::write(
+            &p,
+            format!(r#"{{"poses": [{{"ball": 2, "probe_deg": {q}, "approach_deg": {q}}}]}}"#),
+        )
+        .unwrap();
+        let plan = PlanFile::read(&p).unwrap();
+        assert_eq!(plan.poses.len(), 1);
+        assert_eq!(plan.poses[0].ball, 2);
+        assert_eq!(plan.poses[0].probe_deg[4], 30.0);
+        assert!(plan.observability.is_none());
+        // Written back, it stays a valid plan without invented metadata.
+        let again: serde_json::Value = serde_json::from_str(&plan.to_json()).unwrap();
+        assert!(again.get("observability").is_none());
+        std::fs::write(&p, r#"{"robot": "x"}"#).unwrap();
+        let e = PlanFile::read(&p).unwrap_err().to_string();
+        assert!(e.contains("plan.json") && e.contains("poses"), "{e}");
     }
 }

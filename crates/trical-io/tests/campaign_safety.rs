@@ -562,6 +562,31 @@ fn unknown_balls_and_impossible_settings_are_refused_before_any_motion() {
         };
         assert_eq!(bad.field, "centering.max_step_mm");
     }
+    // A target beyond the model's limits (A1 at its limit + 0.5°), found before the first
+    // motion even when it is the last pose's.
+    let mut far = plan.clone();
+    let last = far.poses.len() - 1;
+    far.poses[last].approach_deg[0] = nominal.joints[0].limits_deg[1] + 0.5;
+    let inputs = CampaignInputs::new(&far, &nominal, &art);
+    let s = CampaignSettings::default();
+    let e = run_blocking(
+        &mut robot,
+        &mut probe,
+        &inputs,
+        dir.path(),
+        &s,
+        false,
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            CampaignError::TargetOutsideLimits { pose, which: "approach", .. } if *pose == last + 1
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("q1 = 170.5°"), "{e}");
     assert_eq!(*motions.lock().unwrap(), 0);
     assert!(!dir.path().join("measurements.csv").exists());
 }

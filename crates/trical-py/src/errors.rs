@@ -320,8 +320,8 @@ pub fn campaign_err(e: trical_io::campaign::CampaignError) -> PyErr {
         | CampaignError::AlreadyRecorded { .. }
         | CampaignError::NotACampaign { .. }
         | CampaignError::Mismatch { .. }) => trical_io_error(e.to_string()),
-        e @ (CampaignError::UnknownBall { .. } | CampaignError::Settings(_)) => {
-            pyo3::exceptions::PyValueError::new_err(e.to_string())
-        }
+        e @ (CampaignError::UnknownBall { .. }
+        | CampaignError::TargetOutsideLimits { .. }
+        | CampaignError::Settings(_)) => pyo3::exceptions::PyValueError::new_err(e.to_string()),
     }
 }

@@ -276,8 +276,12 @@ impl Plan {
     /// O1…O5 of the chosen set, `{"O1": …, …, "O5": …}`, the Jacobian's columns scaled by
     /// their RMS over the whole pool (the scaling DETMAX compared subsets with).
     #[getter]
-    fn observability<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        observability_dict(py, &self.file.observability)
+    fn observability<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.file
+            .observability
+            .as_ref()
+            .map(|o| observability_dict(py, o))
+            .transpose()
     }
 
     /// Estimated travel time through the probe poses in order at full axis speed, s.
@@ -296,7 +300,7 @@ impl Plan {
             self.file.robot,
             self.file.poses.len(),
             self.file.pool_size,
-            self.file.observability.O1,
+            self.file.observability.map_or(f64::NAN, |o| o.O1),
             self.file.travel_s
         )
     }
