@@ -304,13 +304,13 @@ fn plan_corpus() -> Vec<Vec<u8>> {
             contact: 96,
             unreachable: 12,
         },
-        observability: trical_core::Observability {
+        observability: Some(trical_core::Observability {
             O1: 0.0123,
             O2: 1.5e-4,
             O3: 0.002,
             O4: 3.5e-7,
             O5: 1.25e-4,
-        },
+        }),
         travel_s: 12.7,
         poses: vec![pose(1, 10.0), pose(2, -20.5), pose(4, 33.25)],
     };
