@@ -76,7 +76,12 @@ def test_a_ptp_through_the_krl_contract(controller: tuple[str, int]) -> None:
             time.sleep(0.01)
         assert client.read("TRICAL_ERR", debug=False) == b"0"
         axis = client.read("$AXIS_ACT", debug=False).decode()
-        assert "A1 5.000000" in axis and "A2 -85.000000" in axis
+        # The controller reports the arm where its encoders see it: at the target within
+        # the simulated repeatability (σ 1e-3° per joint), so within the campaign's
+        # readback tolerance of 0.01° (docs/formats.md, [robot] readback_tolerance_deg).
+        fields = dict(f.strip().split(" ") for f in axis.strip("{}").split(":", 1)[1].split(","))
+        for k, want in {"A1": 5.0, "A2": -85.0, "A3": 80.0, "A4": 0.0, "A5": 40.0, "A6": 0.0}.items():
+            assert abs(float(fields[k]) - want) < 0.01, (k, axis)
     finally:
         client.close()
 

@@ -93,7 +93,9 @@ def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
                 o: dict[str, float] = trical.observability(robot, q, parameters=["a2", "d4"])
                 o2 = trical.observability_indices(np.eye(6), n_poses=2)
                 print(model, balls, rej, back == p, len(p2), p.to_json()[:10])
-                return o["O1"] + o2["O5"] + p.observability["O1"] + p.travel_s + z
+                po = p.observability  # None for a plan file from another tool
+                assert po is not None
+                return o["O1"] + o2["O5"] + po["O1"] + p.travel_s + z
 
             def measure_and_check(
                 nominal: trical.Robot, truth: trical.Robot, art: trical.Artifact, p: trical.Plan
