@@ -119,7 +119,12 @@ pub fn pipeline_error(e: CalibrationError) -> anyhow::Error {
             anyhow::anyhow!("{e}: give --measurements (with --artifact) and/or --points")
         }
         CalibrationError::NoArtifact => anyhow::anyhow!("{e}: --measurements needs --artifact"),
-        other => other.into(),
+        // Core's error itself (the exit status reads it), with the file as its context:
+        // the variant's own message would print the core message twice in a chain.
+        CalibrationError::Core { file, source } => match file {
+            Some(f) => anyhow::Error::new(source).context(f.display().to_string()),
+            None => anyhow::Error::new(source),
+        },
     }
 }
 

@@ -320,6 +320,41 @@ fn options_are_judged_by_core_with_their_names() {
         let (code, _, err) = identify_balls(&m, &cal, extra);
         assert_eq!(code, 1, "{extra:?}: {err}");
         assert!(err.contains(words), "{extra:?}: {err}");
+        // Said once: the pipeline's error does not repeat core's message.
+        assert_eq!(err.matches(words).count(), 1, "{extra:?}: {err}");
         assert!(!cal.exists(), "{extra:?}");
     }
+}
+
+/// A measurement whose joints the robot cannot take (q1 = 176°, 6° past the KR6's
+/// ±170° in data/robots/kr6-r700-sixx.toml, beyond the 5° margin) is refused with its
+/// file, line and joint; one 1° past the limit (inside the margin: a robot may be
+/// mastered a little off) is accepted.
+#[test]
+fn joints_beyond_the_limits_are_refused_with_file_line_and_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("m.csv");
+    let cal = dir.path().join("cal.toml");
+    common::simulate_balls(&m, 20, 4);
+    let text = std::fs::read_to_string(&m).unwrap();
+    let with_q1 = |v: &str| -> String {
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let mut f: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+        f[1] = v.into();
+        lines[2] = f.join(",");
+        lines.join("\n") + "\n"
+    };
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, with_q1("176.0")).unwrap();
+    let (code, _, err) = identify_balls(&bad, &cal, &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("bad.csv") && err.contains("line 3") && err.contains("q1"),
+        "{err}"
+    );
+    assert!(!cal.exists());
+    std::fs::write(&bad, with_q1("171.0")).unwrap();
+    let (code, _, err) = identify_balls(&bad, &cal, &["--truncate"]);
+    assert!(!err.contains("joint limits"), "{err}");
+    assert_eq!(code, 0, "{err}");
 }

@@ -10,6 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use thiserror::Error;
+use trical_core::model::check_joints_within_limits;
 use trical_core::observation::{
     DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
 };
@@ -19,7 +20,7 @@ use trical_core::{
 };
 
 use crate::files::{IoError, read_artifact, read_robot, write_atomic};
-use crate::measurements::{read_ball_csv, read_point_csv};
+use crate::measurements::{read_ball_csv_for, read_point_csv_for};
 use crate::report::Report;
 
 /// The input files of one identification.
@@ -150,8 +151,16 @@ pub fn read(inputs: Inputs<'_>) -> Result<Loaded, CalibrationError> {
     }
     let nominal = read_robot(inputs.robot)?;
     let artifact = inputs.artifact.map(read_artifact).transpose()?;
-    let balls = inputs.measurements.map(read_ball_csv).transpose()?;
-    let points = inputs.points.map(read_point_csv).transpose()?;
+    // Rows whose joints lie beyond the model's limits (by more than the margin) are
+    // refused here with their line; `observations` checks data from memory the same way.
+    let balls = inputs
+        .measurements
+        .map(|p| read_ball_csv_for(p, &nominal))
+        .transpose()?;
+    let points = inputs
+        .points
+        .map(|p| read_point_csv_for(p, &nominal))
+        .transpose()?;
     Ok(Loaded {
         nominal,
         artifact,
@@ -172,6 +181,14 @@ pub fn observations(data: &Data<'_>, s: &Settings) -> Result<Vec<Observation>, C
         let file = file.map(Path::to_path_buf);
         move |source| CalibrationError::Core { file, source }
     };
+    // No joint set the robot cannot reach is calibrated from (files and memory alike).
+    let margin = trical_core::model::JOINT_LIMIT_MARGIN_DEG;
+    for q in data.balls.iter().map(|m| &m.q) {
+        check_joints_within_limits(data.nominal, q, margin).map_err(in_file(data.ball_file))?;
+    }
+    for q in data.points.iter().map(|m| &m.q) {
+        check_joints_within_limits(data.nominal, q, margin).map_err(in_file(data.point_file))?;
+    }
     let mut obs = Vec::with_capacity(data.balls.len() + data.points.len());
     if !data.balls.is_empty() {
         let artifact = data.artifact.ok_or(CalibrationError::NoArtifact)?;
@@ -332,7 +349,7 @@ mod tests {
     }
 
     fn from_files_balls(csv: &Path) -> Vec<BallMeasurement> {
-        read_ball_csv(csv).unwrap()
+        crate::measurements::read_ball_csv(csv).unwrap()
     }
 
     #[test]
