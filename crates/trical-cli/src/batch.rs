@@ -174,6 +174,7 @@ fn one_robot(folder: &Path, out_dir: &Path, s: &calibration::Settings) -> anyhow
         points: points.as_deref(),
     };
     let cal = calibrate(inputs, s).map_err(pipeline_error)?;
+    cal.ensure_converged().map_err(pipeline_error)?;
     std::fs::create_dir_all(out_dir).map_err(write_err(out_dir))?;
     let (model, report) = (out_dir.join(CALIBRATED), out_dir.join(REPORT));
     cal.write(&model, Some(&report))?;

@@ -119,6 +119,7 @@ pub fn pipeline_error(e: CalibrationError) -> anyhow::Error {
             anyhow::anyhow!("{e}: give --measurements (with --artifact) and/or --points")
         }
         CalibrationError::NoArtifact => anyhow::anyhow!("{e}: --measurements needs --artifact"),
+        CalibrationError::NotConverged { .. } => anyhow::anyhow!("{e} (--max-iterations)"),
         // Core's error itself (the exit status reads it), with the file as its context:
         // the variant's own message would print the core message twice in a chain.
         CalibrationError::Core { file, source } => match file {
@@ -211,6 +212,7 @@ pub fn run(a: &IdentifyArgs, json: bool) -> anyhow::Result<()> {
         .transpose()
         .map_err(pipeline_error)?;
     let cal = calibrate(inputs, &a.settings.pipeline()?).map_err(pipeline_error)?;
+    cal.ensure_converged().map_err(pipeline_error)?;
     cal.write(out, a.report.as_deref())?;
     log::info!(
         "calibrated model written to {}{}",

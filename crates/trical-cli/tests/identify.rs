@@ -353,8 +353,13 @@ fn joints_beyond_the_limits_are_refused_with_file_line_and_joint() {
         "{err}"
     );
     assert!(!cal.exists());
+    // 1° past the limit (inside the margin) is read; on this data (one measurement 1° off,
+    // 12 mm at the ball) the iterations run out, and a model that did not converge is no
+    // calibration: exit 1, nothing written.
     std::fs::write(&bad, with_q1("171.0")).unwrap();
-    let (code, _, err) = identify_balls(&bad, &cal, &["--truncate"]);
+    let (code, _, err) = identify_balls(&bad, &cal, &[]);
     assert!(!err.contains("joint limits"), "{err}");
-    assert_eq!(code, 0, "{err}");
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("did not converge"), "{err}");
+    assert!(!cal.exists());
 }

@@ -81,6 +81,17 @@ pub enum CalibrationError {
     /// Ball measurements without the artifact they were taken on.
     #[error("ball measurements need the artifact they were taken on (its ball centres)")]
     NoArtifact,
+    /// The iterations ran out before a stopping rule was met: the model is no
+    /// calibration, and it is not written (more iterations, or look for an outlier).
+    #[error(
+        "the identification did not converge in {iterations} iterations (residual RMS {rms_mm:.4} mm): no calibrated model is written; allow more iterations or look for a wrong measurement"
+    )]
+    NotConverged {
+        /// Iterations spent.
+        iterations: usize,
+        /// Residual RMS at the last iterate, mm.
+        rms_mm: f64,
+    },
     /// Core refused the data or the options; `file` is the input it came from, if one.
     #[error("{}{source}", file.as_ref().map_or(String::new(), |f| format!("{}: ", f.display())))]
     Core {
@@ -279,8 +290,22 @@ impl Calibration {
         format!("{header}{}", self.model().to_toml_string())
     }
 
+    /// `Ok` if the identification converged; a model from iterations that ran out is no
+    /// calibration (Python, which returns the result to look at, shows `converged`).
+    pub fn ensure_converged(&self) -> Result<(), CalibrationError> {
+        let id = &self.identification;
+        if id.converged {
+            Ok(())
+        } else {
+            Err(CalibrationError::NotConverged {
+                iterations: id.iterations,
+                rms_mm: id.rms_mm,
+            })
+        }
+    }
+
     /// Step 5, files: the calibrated model TOML and (if asked) the report JSON, each
-    /// whole or not at all.
+    /// whole or not at all (after [`Calibration::ensure_converged`] in the CLI).
     pub fn write(&self, model: &Path, report: Option<&Path>) -> Result<(), IoError> {
         write_atomic(model, self.toml().as_bytes())?;
         if let Some(r) = report {

@@ -70,6 +70,10 @@ fn pipeline_err(e: CalibrationError) -> PyErr {
         ),
         CalibrationError::Io(io) => io_err(io),
         CalibrationError::Core { source, .. } => core_err(source),
+        // Python returns the result with `converged` to look at; not raised there.
+        e @ CalibrationError::NotConverged { .. } => core_err(trical_core::CoreError::Numerical {
+            what: e.to_string(),
+        }),
     }
 }
 
