@@ -526,14 +526,7 @@ impl Readback {
     fn new(model: &RobotModel, tolerance_deg: f64) -> Readback {
         Readback {
             chain: Chain::new(model),
-            limits_deg: std::array::from_fn(|k| {
-                model
-                    .joints
-                    .get(k)
-                    .map_or([f64::NEG_INFINITY, f64::INFINITY], |j| {
-                        [j.limits_deg[0], j.limits_deg[1]]
-                    })
-            }),
+            limits_deg: model.joints.each_ref().map(|j| j.limits_deg),
             tolerance_deg,
         }
     }
