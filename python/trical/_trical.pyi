@@ -149,6 +149,28 @@ class Robot:
         :raises ModelError: the text is malformed or a value is invalid.
         """
 
+    @staticmethod
+    def from_urdf(
+        path: _Path, tip: str | None = None, base: str | None = None, name: str | None = None
+    ) -> Robot:
+        """Import the six-axis chain of a URDF (plain XML, xacro expanded) exactly: the
+        model's rigid FK equals the description's. ``q_i`` is the URDF joint position.
+
+        :param path: the URDF file.
+        :param tip: the chain's last link (default ``tool0``, else the end of the longest chain).
+        :param base: its first link (default the root link).
+        :param name: the model's name (default the URDF's robot name).
+        :raises TricalIOError: the file cannot be read.
+        :raises ModelError: it is not a chain of six revolute joints (message: path, XML line).
+
+        Missing inertials and ignored passive joints are issued as :class:`UserWarning`.
+        """
+
+    def to_urdf(self) -> str:
+        """The model as URDF text (root ``world``, ``base_link`` = frame 0,
+        ``link_1..link_6``, ``flange`` = frame 6, ``tcp`` = the tool frame): exact for the
+        rigid FK. Joint compliance has no URDF form; the header comment gives the values."""
+
     def to_toml(self) -> str:
         """The model as TOML text (the file format: mm, degrees, deg/Nm, kg; comments
         are not kept). ``Robot.from_toml_str(r.to_toml())`` reproduces ``r`` exactly."""

@@ -33,6 +33,7 @@ mod joints_csv;
 mod logging;
 mod master;
 mod measure;
+mod model;
 mod output;
 mod plan;
 mod plan_tracker;
@@ -107,6 +108,9 @@ enum Command {
     Master(master::MasterArgs),
     /// Run a plan against the cell (approach, probe, centre, record, retract).
     Measure(Box<measure::MeasureArgs>),
+    /// Robot models from and to URDF.
+    #[command(subcommand)]
+    Model(model::ModelCmd),
     /// Plan the probe poses (pool, collision checks, DETMAX on O1, travel order), or the
     /// laser tracker's validation and calibration poses.
     Plan(Box<plan_tracker::PlanCmd>),
@@ -151,6 +155,7 @@ fn main() -> ExitCode {
         Command::Identify(a) => identify::run(&a, json),
         Command::Master(a) => master::run(&a, json),
         Command::Measure(a) => measure::run(&a, json),
+        Command::Model(c) => model::run(&c, json),
         Command::Plan(a) => plan_tracker::run(&a, json),
         Command::Simulate(c) => simulate::run(&c, json),
         Command::Sim(c) => sim_serve::run(&c, json),

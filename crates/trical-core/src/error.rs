@@ -179,6 +179,8 @@ pub enum ModelKind {
     Cell,
     /// The collision model (the `[collision]` section of a cell file).
     Collision,
+    /// A robot description (URDF) being converted to a model.
+    Urdf,
 }
 
 impl std::fmt::Display for ModelKind {
@@ -188,6 +190,7 @@ impl std::fmt::Display for ModelKind {
             ModelKind::Artifact => "artifact",
             ModelKind::Cell => "cell",
             ModelKind::Collision => "collision model",
+            ModelKind::Urdf => "robot description (URDF)",
         })
     }
 }

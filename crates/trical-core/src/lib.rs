@@ -20,6 +20,7 @@ pub mod params;
 pub mod plan;
 pub mod plan_tracker;
 pub mod predict;
+pub mod serial_chain;
 pub mod sim;
 pub mod tracker;
 pub mod validate;

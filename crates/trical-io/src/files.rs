@@ -47,6 +47,14 @@ pub enum IoError {
         /// What is wrong (names the column too).
         message: String,
     },
+    /// A robot description (URDF) that cannot be read as a six-axis chain.
+    #[error("{path}: {message}")]
+    Urdf {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the XML line where there is one.
+        message: String,
+    },
     /// The content is invalid.
     #[error("{path}: {problem}")]
     Invalid {

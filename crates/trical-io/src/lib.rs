@@ -29,6 +29,7 @@ pub mod report;
 pub mod sim;
 pub mod sylvac;
 pub mod thesis;
+pub mod urdf;
 
 /// The in-process simulated cell at its old path (now [`sim::in_process`]).
 pub use sim::in_process as simcell;

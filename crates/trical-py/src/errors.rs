@@ -33,6 +33,7 @@
 //! | `IoError::Read`, `IoError::Write`                                 | `TricalIOError`       |
 //! | `IoError::Csv`, `CsvField` (path and line in the message)         | `MeasurementError`    |
 //! | `IoError::Invalid` (path in the message)                          | as its core error     |
+//! | `IoError::Urdf` (path and XML line in the message)                | `ModelError`          |
 //! | `CampaignError::Device`, `Centering`, `Stopped` (not by Ctrl-C)   | `DeviceError`         |
 //! | `CampaignError::Stopped` by Ctrl-C in Python                      | `KeyboardInterrupt`   |
 //! | `CampaignError::Io`                                               | as its I/O error      |
@@ -286,6 +287,10 @@ pub fn io_err(e: IoError) -> PyErr {
         }
         .with_path(&path)
         .attach(MeasurementError::new_err(msg)),
+        // A robot description that is not a six-axis chain: a model error.
+        IoError::Urdf { path, .. } => Detail::default()
+            .with_path(&path)
+            .attach(ModelError::new_err(msg)),
         // A file that was read but whose content core refused: the class of core's error
         // (a model or artifact error), the message prefixed with the path.
         IoError::Invalid { path, problem } => Detail::of_core(&problem)

@@ -73,6 +73,38 @@ impl Robot {
             .map_err(core_err)
     }
 
+    /// Import the six-axis chain of a URDF (plain XML) exactly: `tip` (default `tool0`,
+    /// else the end of the longest chain), `base` (default the root link), `name`
+    /// (default the URDF's robot name). What the import had to decide or could not find
+    /// (no inertials, ignored passive joints) is issued as Python warnings.
+    ///
+    /// Raises TricalIOError if the file cannot be read and ModelError if it is not a
+    /// six-axis revolute chain; the messages name the path and the XML line.
+    #[staticmethod]
+    #[pyo3(signature = (path, tip=None, base=None, name=None))]
+    fn from_urdf(
+        py: Python<'_>,
+        path: PathBuf,
+        tip: Option<String>,
+        base: Option<String>,
+        name: Option<String>,
+    ) -> PyResult<Robot> {
+        let opts = trical_io::urdf::ImportOptions { base, tip, name };
+        let imp = trical_io::urdf::read_urdf(&path, &opts).map_err(io_err)?;
+        let warn = py.import("warnings")?.getattr("warn")?;
+        for n in &imp.notes {
+            warn.call1((format!("{}: {n}", path.display()),))?;
+        }
+        Ok(Robot::from_model(imp.model))
+    }
+
+    /// The model as URDF text for ROS/MoveIt: the (calibrated) geometry as joint origins,
+    /// limits, masses; exact for the rigid FK. Compliance has no URDF form (the file's
+    /// header comment gives the values).
+    fn to_urdf(&self) -> String {
+        trical_io::urdf::model_to_urdf(&self.model)
+    }
+
     /// The model as TOML text (the file format; comments are not kept).
     fn to_toml(&self) -> String {
         self.model.to_toml_string()
