@@ -10,6 +10,7 @@ pub mod compensate;
 pub mod detmax;
 pub mod error;
 pub mod frame;
+pub mod identifiable;
 pub mod identify;
 pub mod ik;
 pub mod jacobian;
