@@ -22,6 +22,7 @@ pub mod files;
 pub mod krl_file;
 pub mod kvp;
 pub mod measurements;
+pub mod model_file;
 pub mod plan_file;
 pub mod plan_prediction;
 pub mod recorder;
