@@ -18,10 +18,11 @@
 //! sees the parameter) and is dropped. Everything else is kept.
 //!
 //! Exact dependencies (the base frame absorbing joint 1, two d's along parallel axes, d6
-//! and the tool's z) leave relative residuals at rounding level (≈ 1e-12); the weakest
-//! genuinely identifiable parameter of the KR6 keeps several per cent of its column. The
-//! default tolerance 1e-6 sits between with six orders of margin on either side, so the
-//! set does not depend on the pose count or the seed once the poses are a few dozen.
+//! and the tool's z) leave relative residuals at rounding level (≈ 1e-16 to 1e-15); the
+//! weakest genuinely identifiable parameter of the KR6 keeps about a tenth of its column.
+//! The default tolerance 1e-6 sits between with five orders of margin or more on either
+//! side, so the set does not depend on the pose count or the seed once the poses are a
+//! few dozen.
 //!
 //! # Why a preference order
 //!
@@ -236,7 +237,8 @@ pub struct IdentifiableSet {
     pub kept: Vec<ParamId>,
     /// The candidates that are not, in preference order, each with its reason.
     pub dropped: Vec<Dropped>,
-    /// The candidates in preference order ([`preference_order`]), excluded ones included.
+    /// Every parameter considered: the excluded ones, then the candidates in preference
+    /// order ([`preference_order`]).
     pub candidates: Vec<ParamId>,
     /// Singular values of the scaled Jacobian of the kept parameters, largest first (mm
     /// at the arm's reach per unit pose set; their ratio is what matters).

@@ -428,3 +428,22 @@ fn written_set_survives_load_save_load() {
     let again = RobotModel::from_toml_str(&back.to_toml_string()).unwrap();
     assert_eq!(again, with);
 }
+
+#[test]
+fn nearly_parallel_axes_keep_beta_and_the_count() {
+    // α2 = 2°: inside the β threshold (|sin α| < 0.05), β2 is kept and d2 still dropped;
+    // α2 = 4°: outside it, the MDH common normal is defined, d2 is kept and β2 is not a
+    // candidate. Either way the geometric count is 27.
+    for (alpha, beta_kept) in [(2.0, true), (4.0, false)] {
+        let mut m = kr6();
+        m.joints[2].alpha_deg = alpha;
+        let s = compute(&m, MeasurementKind::Balls);
+        let kept = kept_set(&s);
+        let beta2 = ParamId::parse("beta2").unwrap();
+        let d2 = ParamId::parse("d2").unwrap();
+        assert_eq!(count_kind(&s, |k| !is_compliance(k)), 27, "α2 = {alpha}");
+        assert_eq!(kept.contains(&beta2), beta_kept, "α2 = {alpha}");
+        assert_eq!(s.candidates.contains(&beta2), beta_kept, "α2 = {alpha}");
+        assert_eq!(kept.contains(&d2), !beta_kept, "α2 = {alpha}");
+    }
+}
