@@ -38,6 +38,32 @@ embed! {
         "KR6 R700 sixx, nominal model (thesis Table 3.1/5.1)";
     THESIS_ROBOT = "robots/kr6-r700-sixx-thesis.toml",
         "KR6 R700 sixx, the thesis' identified model (Table 5.1)";
+    KUKA_KR6_R900 = "robots/kuka-kr6-r900-sixx.toml",
+        "KUKA KR6 R900 sixx, nominal model imported from its ROS-Industrial URDF";
+    KUKA_KR10_R1100 = "robots/kuka-kr10-r1100-sixx.toml",
+        "KUKA KR10 R1100 sixx, nominal model imported from its ROS-Industrial URDF";
+    KUKA_KR16_2 = "robots/kuka-kr16-2.toml",
+        "KUKA KR16-2, nominal model imported from its ROS-Industrial URDF";
+    KUKA_KR210_L150 = "robots/kuka-kr210-l150.toml",
+        "KUKA KR210 L150, nominal model imported from its ROS-Industrial URDF";
+    ABB_IRB2400 = "robots/abb-irb2400.toml",
+        "ABB IRB 2400, nominal model imported from its ROS-Industrial URDF";
+    ABB_IRB6640 = "robots/abb-irb6640.toml",
+        "ABB IRB 6640, nominal model imported from its ROS-Industrial URDF";
+    FANUC_LRMATE200ID = "robots/fanuc-lrmate200id.toml",
+        "Fanuc LR Mate 200iD, nominal model imported from its ROS-Industrial URDF";
+    FANUC_M10IA = "robots/fanuc-m10ia.toml",
+        "Fanuc M-10iA, nominal model imported from its ROS-Industrial URDF";
+    FANUC_M20IA = "robots/fanuc-m20ia.toml",
+        "Fanuc M-20iA, nominal model imported from its ROS-Industrial URDF";
+    FANUC_CR7IA = "robots/fanuc-cr7ia.toml",
+        "Fanuc CR-7iA, nominal model imported from its ROS-Industrial URDF";
+    UR5 = "robots/ur5.toml",
+        "Universal Robots UR5, nominal model imported from its ROS-Industrial URDF";
+    UR5E = "robots/ur5e.toml",
+        "Universal Robots UR5e, nominal model imported from its ROS-Industrial URDF";
+    UR10E = "robots/ur10e.toml",
+        "Universal Robots UR10e, nominal model imported from its ROS-Industrial URDF";
     THESIS_ARTIFACT = "artifacts/thesis-4ball.toml",
         "the thesis' 4-ball artifact (Table 2.1)";
     THESIS_CELL = "cells/thesis-cell.toml",

@@ -34,6 +34,7 @@ mod logging;
 mod master;
 mod measure;
 mod model;
+mod model_params;
 mod output;
 mod plan;
 mod plan_tracker;
@@ -108,7 +109,7 @@ enum Command {
     Master(master::MasterArgs),
     /// Run a plan against the cell (approach, probe, centre, record, retract).
     Measure(Box<measure::MeasureArgs>),
-    /// Robot models from and to URDF.
+    /// Robot models: from and to URDF, their identifiable parameters.
     #[command(subcommand)]
     Model(model::ModelCmd),
     /// Plan the probe poses (pool, collision checks, DETMAX on O1, travel order), or the

@@ -1,4 +1,5 @@
-//! `trical model import|export`: robot models from and to URDF.
+//! `trical model import|export|params`: robot models from and to URDF (`params`: see
+//! `model_params`).
 //!
 //! The reading, conversion and writing live in `trical_io::urdf` (and the geometry in
 //! core's `serial_chain`); this module parses the command line, calls them and prints.
@@ -17,6 +18,8 @@ pub enum ModelCmd {
     Import(ImportArgs),
     /// Export a model as URDF for ROS/MoveIt (geometry, limits, masses; not compliance).
     Export(ExportArgs),
+    /// The identifiable parameters of a model, computed, with the reason for each drop.
+    Params(crate::model_params::ParamsArgs),
 }
 
 /// Arguments of `trical model import`.
@@ -55,6 +58,7 @@ pub fn run(c: &ModelCmd, json: bool) -> anyhow::Result<()> {
     match c {
         ModelCmd::Import(a) => import(a, json),
         ModelCmd::Export(a) => export(a, json),
+        ModelCmd::Params(a) => crate::model_params::run(a, json),
     }
 }
 
@@ -65,10 +69,10 @@ fn import(a: &ImportArgs, json: bool) -> anyhow::Result<()> {
         name: a.name.clone(),
     };
     let imp = read_urdf(&a.urdf, &opts)?;
-    let source = a
-        .urdf
-        .file_name()
-        .map_or_else(|| a.urdf.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let source = a.urdf.file_name().map_or_else(
+        || a.urdf.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
     write_atomic(&a.out, imp.to_toml_string(&source).as_bytes())?;
     for n in &imp.notes {
         log::warn!("{n}");
@@ -99,7 +103,9 @@ fn export(a: &ExportArgs, json: bool) -> anyhow::Result<()> {
         .with_context(|| format!("exporting {}", a.model.display()))?;
     let compliant = model.joints.iter().any(|j| j.compliance_deg_per_nm != 0.0);
     if compliant {
-        log::warn!("the joint compliances have no URDF form: the URDF is the rigid geometry (its header says so)");
+        log::warn!(
+            "the joint compliances have no URDF form: the URDF is the rigid geometry (its header says so)"
+        );
     }
     if json {
         return crate::output::json_line(&json!({

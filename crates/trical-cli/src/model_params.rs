@@ -5,10 +5,10 @@
 use std::path::PathBuf;
 
 use serde::Serialize;
-use trical_core::{CoreError, ParamId};
 use trical_core::identifiable::{
     DropReason, IdentifiableOptions, IdentifiableSet, MeasurementKind, identifiable_parameters,
 };
+use trical_core::{CoreError, ParamId};
 
 /// The measurement kind on the command line.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -150,7 +150,10 @@ fn text(r: &Report) -> String {
         s.push_str(&format!("  {:<11} {}\n", d.name, d.explanation));
     }
     if r.written {
-        s.push_str(&format!("written to [identify] parameters of {}\n", r.robot));
+        s.push_str(&format!(
+            "written to [identify] parameters of {}\n",
+            r.robot
+        ));
     }
     s
 }

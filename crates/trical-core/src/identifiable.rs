@@ -41,8 +41,8 @@
 //! # Candidates
 //!
 //! Every parameter of the model, except β_{i-1} where joint i's axis is not parallel to
-//! joint i-1's: Hayati's β is modelled only where |sin α_{i-1}| <
-//! [`PARALLEL_SIN_MAX`] (≈ 2.9°), the rows whose MDH common normal is undefined or
+//! joint i-1's: Hayati's β is modelled only where α_{i-1} is within
+//! [`PARALLEL_AXES_DEG`] of 0° or 180° (the rule of the URDF import), the rows whose MDH common normal is undefined or
 //! ill-conditioned; elsewhere β duplicates the other MDH parameters. Parameters known
 //! from elsewhere (a TCP measured on a CMM) can be left out with
 //! [`IdentifiableOptions::exclude`].
@@ -77,11 +77,7 @@ use crate::jacobian::JacobianWorkspace;
 use crate::model::{Identify, RobotModel};
 use crate::observation::{Observation, Source};
 use crate::params::{ParamId, ParamKind};
-
-/// β_{i-1} is a candidate where |sin α_{i-1}| is below this (consecutive axes parallel
-/// to within ≈ 2.9°): there the MDH common normal, and with it d_{i-1}, is undefined or
-/// ill-conditioned, and Hayati's β keeps the model continuous.
-pub const PARALLEL_SIN_MAX: f64 = 0.05;
+use crate::serial_chain::PARALLEL_AXES_DEG;
 
 /// A dependency coefficient is reported when its share of the dropped column (the kept
 /// column times its coefficient, relative to the dropped column, both scaled) is above
@@ -274,10 +270,13 @@ pub fn with_identify(model: &RobotModel, params: &[ParamId]) -> RobotModel {
     out
 }
 
-/// Whether joint `i+1`'s axis is parallel (or nearly, [`PARALLEL_SIN_MAX`]) to the
-/// previous one's (for i = 0: to the base frame's z), i.e. whether β_i is modelled.
+/// Whether joint `i+1`'s axis is parallel (or nearly: within
+/// [`PARALLEL_AXES_DEG`], the rule the URDF import uses to choose the β form) to the
+/// previous one's (for i = 0: to the base frame's z), i.e. whether β_i is modelled: there
+/// the MDH common normal, and with it d_{i-1}, is undefined or ill-conditioned, and
+/// Hayati's β keeps the model continuous.
 pub fn parallel_to_previous(model: &RobotModel, i: usize) -> bool {
-    model.joints[i].alpha_deg.to_radians().sin().abs() < PARALLEL_SIN_MAX
+    model.joints[i].alpha_deg.to_radians().sin().abs() < PARALLEL_AXES_DEG.to_radians().sin()
 }
 
 /// The candidates of `model` in preference order (see the module documentation), without

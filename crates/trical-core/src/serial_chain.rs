@@ -145,7 +145,9 @@ impl SerialChain {
 
     /// Refuse what the conversion cannot take, naming the joint.
     fn check(&self) -> Result<()> {
-        let bad = |field: String, reason: String| CoreError::model_invalid(ModelKind::Urdf, field, reason);
+        let bad = |field: String, reason: String| {
+            CoreError::model_invalid(ModelKind::Urdf, field, reason)
+        };
         if self.joints.len() != 6 {
             let names: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
             return Err(bad(
@@ -161,7 +163,10 @@ impl SerialChain {
         for j in &self.joints {
             let o = &j.origin;
             if !finite(o.r.as_slice()) || !finite(o.p.as_slice()) || !finite(&j.com_mm) {
-                return Err(bad(format!("joint `{}`", j.name), "a value is not finite".into()));
+                return Err(bad(
+                    format!("joint `{}`", j.name),
+                    "a value is not finite".into(),
+                ));
             }
             if unit(&Vector3::from(j.axis)).is_none() {
                 return Err(bad(
@@ -253,11 +258,8 @@ impl SerialChain {
 pub fn urdf_joint_origins(model: &RobotModel) -> [UrdfJointOrigin; 6] {
     std::array::from_fn(|i| {
         let j = &model.joints[i];
-        let origin = link_transform(
-            j.alpha_deg.to_radians(),
-            j.a_mm,
-            j.beta_deg.to_radians(),
-        ) * Frame::rotation(rot_z(j.theta_offset_deg.to_radians()))
+        let origin = link_transform(j.alpha_deg.to_radians(), j.a_mm, j.beta_deg.to_radians())
+            * Frame::rotation(rot_z(j.theta_offset_deg.to_radians()))
             * Frame::translation(0.0, 0.0, j.d_mm);
         UrdfJointOrigin { origin }
     })
@@ -354,7 +356,8 @@ fn next_step(pre: &Frame, li: &Line, next: &Line) -> LinkStep {
     let px = pre.r.column(0).into_owned();
     let py = pre.r.column(1).into_owned();
     let theta = n.dot(&py).atan2(n.dot(&px));
-    let keep = theta > -std::f64::consts::FRAC_PI_2 + 1e-9 && theta <= std::f64::consts::FRAC_PI_2 + 1e-9;
+    let keep =
+        theta > -std::f64::consts::FRAC_PI_2 + 1e-9 && theta <= std::f64::consts::FRAC_PI_2 + 1e-9;
     let x = if keep { n } else { -n };
     let a = (other - foot).dot(&x);
     let a = if a.abs() < INTERSECT_MM { 0.0 } else { a };
@@ -370,7 +373,12 @@ fn next_step(pre: &Frame, li: &Line, next: &Line) -> LinkStep {
 /// The β form from a frame at `origin` with z along `z`: x toward the point where `next`
 /// crosses the plane normal to z through the origin (`hint` if they meet there), a its
 /// distance, α and β the rotations that carry z onto next's direction.
-fn hayati_step(origin: &Vector3<f64>, z: &Vector3<f64>, hint: &Vector3<f64>, next: &Line) -> LinkStep {
+fn hayati_step(
+    origin: &Vector3<f64>,
+    z: &Vector3<f64>,
+    hint: &Vector3<f64>,
+    next: &Line,
+) -> LinkStep {
     let t = (origin - next.p).dot(z) / next.z.dot(z);
     let cross_at = next.p + next.z * t;
     let v = cross_at - origin;
@@ -427,7 +435,10 @@ fn frame_from(origin: Vector3<f64>, x: Vector3<f64>, z: Vector3<f64>) -> Frame {
 
 /// The first of `hints` made perpendicular to `z` that is not along it, normalised.
 fn perpendicular(z: &Vector3<f64>, hints: &[Vector3<f64>]) -> Vector3<f64> {
-    for h in hints.iter().chain([Vector3::x(), Vector3::y(), Vector3::z()].iter()) {
+    for h in hints
+        .iter()
+        .chain([Vector3::x(), Vector3::y(), Vector3::z()].iter())
+    {
         let v = h - z * h.dot(z);
         if v.norm() > 1e-6 {
             return v / v.norm();

@@ -431,10 +431,10 @@ fn written_set_survives_load_save_load() {
 
 #[test]
 fn nearly_parallel_axes_keep_beta_and_the_count() {
-    // α2 = 2°: inside the β threshold (|sin α| < 0.05), β2 is kept and d2 still dropped;
-    // α2 = 4°: outside it, the MDH common normal is defined, d2 is kept and β2 is not a
-    // candidate. Either way the geometric count is 27.
-    for (alpha, beta_kept) in [(2.0, true), (4.0, false)] {
+    // α2 = 0.5°: inside the β threshold (PARALLEL_AXES_DEG = 1°), β2 is kept and d2 still
+    // dropped; α2 = 2°: outside it, the MDH common normal is defined, d2 is kept and β2 is
+    // not a candidate. Either way the geometric count is 27.
+    for (alpha, beta_kept) in [(0.5, true), (2.0, false)] {
         let mut m = kr6();
         m.joints[2].alpha_deg = alpha;
         let s = compute(&m, MeasurementKind::Balls);

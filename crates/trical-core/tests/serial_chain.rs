@@ -48,23 +48,43 @@ fn kr6_urdf() -> SerialChain {
 
 /// A UR5e as its URDF gives it: three parallel axes, a non-spherical wrist, rpy origins.
 fn ur5e_urdf() -> SerialChain {
-    let rpy = |r: f64, p: f64, y: f64, xyz: [f64; 3]| Frame::new(rot_z(y) * rot_y(p) * rot_x(r), Vector3::from(xyz));
+    let rpy = |r: f64, p: f64, y: f64, xyz: [f64; 3]| {
+        Frame::new(rot_z(y) * rot_y(p) * rot_x(r), Vector3::from(xyz))
+    };
     let z = [0.0, 0.0, 1.0];
     SerialChain {
         name: "ur5e".into(),
         joints: vec![
-            joint("shoulder_pan", rpy(0.0, 0.0, std::f64::consts::PI, [0.0, 0.0, 162.5]), z),
+            joint(
+                "shoulder_pan",
+                rpy(0.0, 0.0, std::f64::consts::PI, [0.0, 0.0, 162.5]),
+                z,
+            ),
             joint("shoulder_lift", rpy(1.570796327, 0.0, 0.0, [0.0; 3]), z),
             joint("elbow", rpy(0.0, 0.0, 0.0, [-425.0, 0.0, 0.0]), z),
             joint("wrist_1", rpy(0.0, 0.0, 0.0, [-392.2, 0.0, 133.3]), z),
-            joint("wrist_2", rpy(1.570796327, 0.0, 0.0, [0.0, -99.7, -2.04e-8]), z),
+            joint(
+                "wrist_2",
+                rpy(1.570796327, 0.0, 0.0, [0.0, -99.7, -2.04e-8]),
+                z,
+            ),
             joint(
                 "wrist_3",
-                rpy(1.570796326589793, std::f64::consts::PI, std::f64::consts::PI, [0.0, 99.6, -2.04e-8]),
+                rpy(
+                    1.570796326589793,
+                    std::f64::consts::PI,
+                    std::f64::consts::PI,
+                    [0.0, 99.6, -2.04e-8],
+                ),
                 z,
             ),
         ],
-        tip: rpy(0.0, -std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, [0.0; 3]),
+        tip: rpy(
+            0.0,
+            -std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            [0.0; 3],
+        ),
     }
 }
 
@@ -114,7 +134,11 @@ fn industrial_layouts_convert_exactly() {
     let mut rng = StdRng::seed_from_u64(1);
     for chain in [kr6_urdf(), ur5e_urdf()] {
         let (dp, dr) = fk_gap(&chain, &mut rng, 500);
-        assert!(dp < TOL_MM && dr < TOL_RAD, "{}: {dp:e} mm {dr:e} rad", chain.name);
+        assert!(
+            dp < TOL_MM && dr < TOL_RAD,
+            "{}: {dp:e} mm {dr:e} rad",
+            chain.name
+        );
     }
 }
 
@@ -144,12 +168,19 @@ fn ur_parallel_axes_use_beta_and_d_zero_on_the_first() {
     // Axes 2 ∥ 3 ∥ 4: the rows of joints 3 and 4 are β rows, d2 = d3 = 0; the URDF's
     // rounded π/2 leaves a 2e-10 rad misalignment that β carries.
     for i in [2, 3] {
-        assert!(m.joints[i].alpha_deg.abs() < 1e-6 || (m.joints[i].alpha_deg.abs() - 180.0).abs() < 1e-6);
+        assert!(
+            m.joints[i].alpha_deg.abs() < 1e-6
+                || (m.joints[i].alpha_deg.abs() - 180.0).abs() < 1e-6
+        );
     }
     assert_eq!(m.joints[1].d_mm, 0.0);
     assert_eq!(m.joints[2].d_mm, 0.0);
     // The lateral offset d4 (133.3 mm in the URDF) appears on joint 4.
-    assert!((m.joints[3].d_mm.abs() - 133.3).abs() < 1e-6, "{:?}", m.joints[3]);
+    assert!(
+        (m.joints[3].d_mm.abs() - 133.3).abs() < 1e-6,
+        "{:?}",
+        m.joints[3]
+    );
     assert!((m.joints[2].a_mm.abs() - 425.0).abs() < 1e-6);
     assert!((m.joints[3].a_mm.abs() - 392.2).abs() < 1e-6);
 }
@@ -169,10 +200,16 @@ fn random_chains_convert_exactly_and_round_trip() {
             chain.joints[2].axis = [a3[0], a3[1], a3[2]];
         }
         let (dp, dr) = fk_gap(&chain, &mut rng, 20);
-        assert!(dp < TOL_MM && dr < TOL_RAD, "chain {k}: {dp:e} mm {dr:e} rad");
+        assert!(
+            dp < TOL_MM && dr < TOL_RAD,
+            "chain {k}: {dp:e} mm {dr:e} rad"
+        );
         let m = chain.to_model().unwrap();
         if k % 3 == 0 {
-            assert!(m.joints[2].beta_deg.abs() < PARALLEL_AXES_DEG, "β form on axes 2–3");
+            assert!(
+                m.joints[2].beta_deg.abs() < PARALLEL_AXES_DEG,
+                "β form on axes 2–3"
+            );
         }
         // Export form → import: the same model (the conversion's choices are idempotent).
         let back = SerialChain::of_model(&m).to_model().unwrap();
@@ -200,10 +237,19 @@ fn the_centre_of_mass_lands_in_the_mdh_frame() {
     let mut f = Frame::IDENTITY;
     for (i, j) in chain.joints.iter().enumerate() {
         let axis = Vector3::from(j.axis).normalize();
-        f = f * j.origin * Frame::rotation(nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), q[i]).into_inner());
+        f = f
+            * j.origin
+            * Frame::rotation(
+                nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), q[i])
+                    .into_inner(),
+            );
         let want = f.transform_point(&Vector3::from(j.com_mm));
         let got = ws.frames[i + 1].transform_point(&Vector3::from(m.joints[i].com_mm));
-        assert!((want - got).norm() < 1e-9, "body {}: {want} vs {got}", i + 1);
+        assert!(
+            (want - got).norm() < 1e-9,
+            "body {}: {want} vs {got}",
+            i + 1
+        );
         assert_eq!(m.joints[i].mass_kg, j.mass_kg);
     }
 }
@@ -220,8 +266,16 @@ fn what_cannot_be_converted_is_refused_naming_it() {
     assert!(e.contains("`a4` axis"), "{e}");
     let mut nan = kr6_urdf();
     nan.joints[1].origin.p[0] = f64::NAN;
-    assert!(matches!(nan.to_model(), Err(CoreError::ModelInvalid { .. })));
+    assert!(matches!(
+        nan.to_model(),
+        Err(CoreError::ModelInvalid { .. })
+    ));
     let mut lim = kr6_urdf();
     lim.joints[0].limits_deg = [10.0, -10.0];
-    assert!(lim.to_model().unwrap_err().to_string().contains("`a1` limits"));
+    assert!(
+        lim.to_model()
+            .unwrap_err()
+            .to_string()
+            .contains("`a1` limits")
+    );
 }

@@ -15,6 +15,7 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 use trical_core::frame::{rot_x, rot_y, rot_z};
+use trical_core::identifiable::{IdentifiableOptions, MeasurementKind, identifiable_parameters};
 use trical_core::serial_chain::{ChainJoint, SerialChain, urdf_joint_origins};
 use trical_core::{Frame, RobotModel};
 
@@ -133,6 +134,7 @@ pub fn import_urdf_str(text: &str, opts: &ImportOptions) -> Result<Imported, Str
     }
     model.validate().map_err(|e| e.to_string())?;
     tree.note_off_chain(&path, &mut notes);
+    let model = with_computed_identify(model, &mut notes)?;
     Ok(Imported {
         model,
         base,
@@ -140,6 +142,28 @@ pub fn import_urdf_str(text: &str, opts: &ImportOptions) -> Result<Imported, Str
         joints,
         notes,
     })
+}
+
+/// The model with its `[identify]` list computed for ball measurements
+/// (`trical_core::identifiable`), for the tool frame as imported: a probe mounted later
+/// changes what can be seen, so the note says to compute it again then.
+fn with_computed_identify(
+    model: RobotModel,
+    notes: &mut Vec<String>,
+) -> Result<RobotModel, String> {
+    let set = identifiable_parameters(
+        &model,
+        MeasurementKind::Balls,
+        &IdentifiableOptions::default(),
+    )
+    .map_err(|e| format!("computing the identifiable parameters: {e}"))?;
+    notes.push(format!(
+        "[identify] lists the {} parameters ball measurements can identify with the tool \
+         frame as imported (the tip link); compute them again (model params) once the \
+         probe's tool frame is set",
+        set.kept.len()
+    ));
+    Ok(set.apply_to(&model))
 }
 
 fn known_link(tree: &Tree, name: &str, what: &str) -> Result<String, String> {
@@ -233,19 +257,32 @@ fn numbers(
     let where_ = || format!("line {line}: <{}> `{name}`", node.tag_name().name());
     let xs = v
         .split_whitespace()
-        .map(|t| t.parse::<f64>().map_err(|_| format!("{}: `{t}` is not a number", where_())))
+        .map(|t| {
+            t.parse::<f64>()
+                .map_err(|_| format!("{}: `{t}` is not a number", where_()))
+        })
         .collect::<Result<Vec<f64>, String>>()?;
     if xs.len() != count {
-        return Err(format!("{}: {count} numbers expected, found {}", where_(), xs.len()));
+        return Err(format!(
+            "{}: {count} numbers expected, found {}",
+            where_(),
+            xs.len()
+        ));
     }
     if let Some(x) = xs.iter().find(|x| !x.is_finite() || x.abs() > max) {
-        return Err(format!("{}: {x} is not a finite number within ±{max}", where_()));
+        return Err(format!(
+            "{}: {x} is not a finite number within ±{max}",
+            where_()
+        ));
     }
     Ok(xs)
 }
 
 /// An `<origin xyz rpy>` (m, rad; URDF's rpy is `Rz(y) Ry(p) Rx(r)`) as a frame in mm.
-fn parse_origin(doc: &roxmltree::Document<'_>, parent: &roxmltree::Node<'_, '_>) -> Result<Frame, String> {
+fn parse_origin(
+    doc: &roxmltree::Document<'_>,
+    parent: &roxmltree::Node<'_, '_>,
+) -> Result<Frame, String> {
     let Some(o) = child(parent, "origin") else {
         return Ok(Frame::IDENTITY);
     };
@@ -287,7 +324,8 @@ fn parse_joint(
     let name = attr(node, "name", line)?;
     let kind = attr(node, "type", line)?;
     let link_of = |tag: &str| -> Result<String, String> {
-        let n = child(node, tag).ok_or_else(|| format!("line {line}: joint `{name}` has no <{tag}>"))?;
+        let n = child(node, tag)
+            .ok_or_else(|| format!("line {line}: joint `{name}` has no <{tag}>"))?;
         attr(&n, "link", line)
     };
     let axis = match child(node, "axis") {
@@ -355,7 +393,11 @@ impl Tree {
                     out.push(j);
                     at = &j.parent;
                 }
-                None => return Err(format!("the tip link `{tip}` is not below the base link `{base}`")),
+                None => {
+                    return Err(format!(
+                        "the tip link `{tip}` is not below the base link `{base}`"
+                    ));
+                }
             }
         }
         out.reverse();
@@ -377,12 +419,19 @@ impl Tree {
             })
             .collect();
         let most = leaves.iter().map(|(_, n)| *n).max().unwrap_or(0);
-        let best: Vec<&String> = leaves.iter().filter(|(_, n)| *n == most).map(|(l, _)| *l).collect();
+        let best: Vec<&String> = leaves
+            .iter()
+            .filter(|(_, n)| *n == most)
+            .map(|(l, _)| *l)
+            .collect();
         match best.as_slice() {
             [l] => Ok((*l).clone()),
             _ => Err(format!(
                 "several links end a chain of {most} actuated joints ({}): give the tip link",
-                best.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                best.iter()
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )),
         }
     }
@@ -426,9 +475,16 @@ impl Tree {
         })
     }
 
-    fn chain_joint(&self, j: &UrdfJoint, origin: Frame, notes: &mut Vec<String>) -> Result<ChainJoint, String> {
+    fn chain_joint(
+        &self,
+        j: &UrdfJoint,
+        origin: Frame,
+        notes: &mut Vec<String>,
+    ) -> Result<ChainJoint, String> {
         let (limits_deg, speed) = match (j.kind.as_str(), j.limit) {
-            (_, Some([lo, hi, v])) if j.kind == "revolute" => ([lo.to_degrees(), hi.to_degrees()], v),
+            (_, Some([lo, hi, v])) if j.kind == "revolute" => {
+                ([lo.to_degrees(), hi.to_degrees()], v)
+            }
             ("continuous", l) => {
                 notes.push(format!(
                     "joint `{}` is continuous: its limits are set to ±360°",
@@ -465,17 +521,29 @@ impl Tree {
                 m += i.mass_kg;
                 moment += f.transform_point(&i.com_mm) * i.mass_kg;
             }
-            for j in self.joints.iter().filter(|j| j.parent == l && j.kind == "fixed") {
+            for j in self
+                .joints
+                .iter()
+                .filter(|j| j.parent == l && j.kind == "fixed")
+            {
                 stack.push((j.child.clone(), f * j.origin));
             }
         }
-        if m > 0.0 { (m, moment / m) } else { (0.0, Vector3::zeros()) }
+        if m > 0.0 {
+            (m, moment / m)
+        } else {
+            (0.0, Vector3::zeros())
+        }
     }
 
     /// Notes for the joints below the chain's bodies that are not on it (mimic levers).
     fn note_off_chain(&self, path: &[&UrdfJoint], notes: &mut Vec<String>) {
         let on: Vec<&str> = path.iter().map(|j| j.name.as_str()).collect();
-        for j in self.joints.iter().filter(|j| j.kind != "fixed" && !on.contains(&j.name.as_str())) {
+        for j in self
+            .joints
+            .iter()
+            .filter(|j| j.kind != "fixed" && !on.contains(&j.name.as_str()))
+        {
             let what = match &j.mimic {
                 Some(m) => format!("passive, mimics `{m}`"),
                 None => j.kind.clone(),
@@ -495,7 +563,11 @@ impl Tree {
 /// payload have no URDF form: the header comment says so and gives them.
 pub fn model_to_urdf(model: &RobotModel) -> String {
     let mut s = String::new();
-    let c: Vec<String> = model.joints.iter().map(|j| format!("{}", j.compliance_deg_per_nm)).collect();
+    let c: Vec<String> = model
+        .joints
+        .iter()
+        .map(|j| format!("{}", j.compliance_deg_per_nm))
+        .collect();
     let _ = write!(
         s,
         "<?xml version=\"1.0\"?>\n<!-- Written by trical {} from the model \"{}\".\n     \
@@ -543,7 +615,13 @@ pub fn model_to_urdf(model: &RobotModel) -> String {
         );
     }
     let _ = writeln!(s, "  <link name=\"flange\"/>\n  <link name=\"tcp\"/>");
-    fixed_joint(&mut s, "link_6-flange", "link_6", "flange", &Frame::IDENTITY);
+    fixed_joint(
+        &mut s,
+        "link_6-flange",
+        "link_6",
+        "flange",
+        &Frame::IDENTITY,
+    );
     let tool = Frame::from_xyz_zyx(model.tool.xyz_mm, model.tool.zyx_deg.map(f64::to_radians));
     fixed_joint(&mut s, "flange-tcp", "flange", "tcp", &tool);
     s.push_str("</robot>\n");
@@ -551,7 +629,11 @@ pub fn model_to_urdf(model: &RobotModel) -> String {
 }
 
 fn link_name(i: usize) -> String {
-    if i == 0 { "base_link".into() } else { format!("link_{i}") }
+    if i == 0 {
+        "base_link".into()
+    } else {
+        format!("link_{i}")
+    }
 }
 
 fn fixed_joint(s: &mut String, name: &str, parent: &str, child: &str, f: &Frame) {

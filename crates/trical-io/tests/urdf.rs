@@ -12,7 +12,10 @@ fn shared() -> Option<PathBuf> {
     if d.is_dir() {
         Some(d)
     } else {
-        eprintln!("skipped: {} is absent (a user's clone has no shared/)", d.display());
+        eprintln!(
+            "skipped: {} is absent (a user's clone has no shared/)",
+            d.display()
+        );
         None
     }
 }
@@ -37,7 +40,10 @@ fn every_six_axis_description_imports_and_round_trips_exactly() {
         let r = read_urdf(p, &ImportOptions::default());
         if name == "lrmate200ic5h" {
             let e = r.unwrap_err().to_string();
-            assert!(e.contains("5 actuated joint") && e.contains("six-axis"), "{e}");
+            assert!(
+                e.contains("5 actuated joint") && e.contains("six-axis"),
+                "{e}"
+            );
             continue;
         }
         let imp = r.unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -58,8 +64,18 @@ fn every_six_axis_description_imports_and_round_trips_exactly() {
         }
         for (ja, jb) in imp.model.joints.iter().zip(&back.model.joints) {
             assert!((ja.mass_kg - jb.mass_kg).abs() < 1e-12);
-            assert!(ja.com_mm.iter().zip(&jb.com_mm).all(|(x, y)| (x - y).abs() < 1e-9));
-            assert!(ja.limits_deg.iter().zip(&jb.limits_deg).all(|(x, y)| (x - y).abs() < 1e-9));
+            assert!(
+                ja.com_mm
+                    .iter()
+                    .zip(&jb.com_mm)
+                    .all(|(x, y)| (x - y).abs() < 1e-9)
+            );
+            assert!(
+                ja.limits_deg
+                    .iter()
+                    .zip(&jb.limits_deg)
+                    .all(|(x, y)| (x - y).abs() < 1e-9)
+            );
         }
         n += 1;
     }
@@ -80,10 +96,16 @@ fn masses_come_from_inertials_and_their_absence_is_said() {
     }
     assert!(ur.notes.iter().all(|n| !n.contains("no <inertial>")));
     let kr = read_urdf(&d.join("kr6r700sixx.urdf"), &ImportOptions::default()).unwrap();
-    assert!(kr.notes.iter().any(|n| n.contains("no <inertial>")), "{:?}", kr.notes);
+    assert!(
+        kr.notes.iter().any(|n| n.contains("no <inertial>")),
+        "{:?}",
+        kr.notes
+    );
     let abb = read_urdf(&d.join("irb2400_12_155.urdf"), &ImportOptions::default()).unwrap();
     assert!(
-        abb.notes.iter().any(|n| n.contains("joint_lever_a") && n.contains("mimics `joint_3`")),
+        abb.notes
+            .iter()
+            .any(|n| n.contains("joint_lever_a") && n.contains("mimics `joint_3`")),
         "{:?}",
         abb.notes
     );
@@ -98,18 +120,36 @@ fn base_tip_and_name_options_choose_the_chain() {
         ..ImportOptions::default()
     };
     let imp = read_urdf(&d.join("kr6r700sixx.urdf"), &o).unwrap();
-    assert_eq!((imp.tip.as_str(), imp.model.name.as_str()), ("flange", "my KR6"));
-    let e = read_urdf(&d.join("kr6r700sixx.urdf"), &ImportOptions { tip: Some("nope".into()), ..o.clone() })
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("kr6r700sixx.urdf") && e.contains("`nope` is not in the description"), "{e}");
+    assert_eq!(
+        (imp.tip.as_str(), imp.model.name.as_str()),
+        ("flange", "my KR6")
+    );
     let e = read_urdf(
         &d.join("kr6r700sixx.urdf"),
-        &ImportOptions { base: Some("link_3".into()), ..ImportOptions::default() },
+        &ImportOptions {
+            tip: Some("nope".into()),
+            ..o.clone()
+        },
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("3 actuated joint(s) (joint_a4, joint_a5, joint_a6)"), "{e}");
+    assert!(
+        e.contains("kr6r700sixx.urdf") && e.contains("`nope` is not in the description"),
+        "{e}"
+    );
+    let e = read_urdf(
+        &d.join("kr6r700sixx.urdf"),
+        &ImportOptions {
+            base: Some("link_3".into()),
+            ..ImportOptions::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("3 actuated joint(s) (joint_a4, joint_a5, joint_a6)"),
+        "{e}"
+    );
 }
 
 const HEAD: &str = r#"<robot name="t"><link name="a"/><link name="b"/>"#;
@@ -129,18 +169,47 @@ fn malformed_descriptions_are_refused_saying_what_and_where() {
             "<joint name=\"j\" type=\"{kind}\"><parent link=\"a\"/><child link=\"b\"/>{extra}</joint>"
         )
     };
-    assert!(bad(&j("revolute", "<origin xyz=\"0 NaN 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>")).contains("not a finite number"));
-    assert!(bad(&j("revolute", "<origin xyz=\"0 1e308 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>")).contains("within ±100"));
+    assert!(
+        bad(&j(
+            "revolute",
+            "<origin xyz=\"0 NaN 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>"
+        ))
+        .contains("not a finite number")
+    );
+    assert!(
+        bad(&j(
+            "revolute",
+            "<origin xyz=\"0 1e308 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>"
+        ))
+        .contains("within ±100")
+    );
     assert!(bad(&j("revolute", "<origin xyz=\"0 0\"/>")).contains("3 numbers expected"));
     assert!(bad(&j("revolute", "")).contains("has no <limit>"));
-    let e = bad(&j("prismatic", "<limit lower=\"0\" upper=\"1\" velocity=\"1\"/>"));
+    let e = bad(&j(
+        "prismatic",
+        "<limit lower=\"0\" upper=\"1\" velocity=\"1\"/>",
+    ));
     assert!(e.contains("`j` is prismatic"), "{e}");
-    let e = bad(&j("revolute", "<limit lower=\"-1\" upper=\"1\" velocity=\"1\"/><mimic joint=\"k\"/>"));
+    let e = bad(&j(
+        "revolute",
+        "<limit lower=\"-1\" upper=\"1\" velocity=\"1\"/><mimic joint=\"k\"/>",
+    ));
     assert!(e.contains("mimics `k`"), "{e}");
-    let e = bad("<joint name=\"j\" type=\"fixed\"><parent link=\"a\"/><child link=\"zz\"/></joint>");
-    assert!(e.contains("line 1") && e.contains("`zz`, which is not defined"), "{e}");
-    let e = bad(&j("revolute", "<limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>"));
+    let e =
+        bad("<joint name=\"j\" type=\"fixed\"><parent link=\"a\"/><child link=\"zz\"/></joint>");
+    assert!(
+        e.contains("line 1") && e.contains("`zz`, which is not defined"),
+        "{e}"
+    );
+    let e = bad(&j(
+        "revolute",
+        "<limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>",
+    ));
     assert!(e.contains("1 actuated joint(s) (j)"), "{e}");
-    let e = import_urdf_str(r#"<robot name="t"><link name="a"/><link name="a"/></robot>"#, &ImportOptions::default()).unwrap_err();
+    let e = import_urdf_str(
+        r#"<robot name="t"><link name="a"/><link name="a"/></robot>"#,
+        &ImportOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.contains("defined twice"), "{e}");
 }
