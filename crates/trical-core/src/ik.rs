@@ -1,28 +1,40 @@
-//! Inverse kinematics: analytic for the KR AGILUS family, numerical for calibrated models.
+//! Inverse kinematics, chosen by the model's geometry (never its name).
 //!
-//! The analytic solver covers the family of thesis §3.4 — an offset shoulder (α0 ∈ {0°,
-//! 180°}, α1 = ±90°), parallel axes 2 and 3 (α2 = 0, β = 0), an elbow offset (a3) and a
-//! spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0) — for any link lengths, lateral
-//! offsets d2 + d3, base and tool. It returns every configuration (up to 8: shoulder
-//! front/back × elbow up/down × wrist flip/no-flip) inside the joint limits.
+//! Two analytic families ([`Family`]) are solved in closed form, every configuration (up
+//! to 8: shoulder front/back × elbow up/down × wrist flip/no-flip) inside the limits:
 //!
-//! A calibrated model (non-zero β, perturbed α, a4, a5, compliance) is solved by damped
-//! Newton on the full model, seeded from the analytic solutions of its nearest family
-//! member ([`Chain::analytic_projection`]).
+//! - **spherical wrist** (KUKA, ABB, Fanuc; thesis §3.4): an offset shoulder (α0 ∈ {0°,
+//!   180°}, α1 = ±90°), parallel axes 2 and 3 (α2 = 0, β = 0), an elbow offset (a3) and a
+//!   spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0), for any link lengths, lateral
+//!   offsets d2 + d3, base and tool;
+//! - **UR** (Universal Robots and alike, [`ur`]): axes 2, 3 and 4 parallel, a
+//!   non-spherical wrist with offsets d4, d5, d6, any lengths, signs and offsets.
 //!
-//! Joints with a range beyond ±180° (A4, A6 of the KR6) have turn-equivalent solutions;
-//! one per configuration is returned: the one in (−180°, 180°] if it is inside the
-//! limits, otherwise the first of q ± 360° that is. [`nearest_turn`] moves a solution to
-//! the equivalent nearest a given joint vector.
+//! A calibrated model (non-zero β, perturbed α, the wrist offsets, compliance) whose
+//! projection ([`Chain::analytic_projection`]) is a family member no farther than
+//! [`NEAR_FAMILY_RAD`] / [`NEAR_FAMILY_MM`] is solved by damped Newton on the full model,
+//! seeded from the analytic solutions of the projection; its flags are the projection's.
+//! Any other chain is solved by multi-start Newton ([`numeric`]), and has no
+//! configuration flags ([`Chain::configuration`] is `NotAnalytic` there,
+//! [`IkSolution::has_config`] false).
+//!
+//! Joints with a range beyond ±180° (A4, A6 of the KR6; every UR joint) have
+//! turn-equivalent solutions; one per configuration is returned: the one in (−180°,
+//! 180°] if it is inside the limits, otherwise the first of q ± 360° that is.
+//! [`nearest_turn`] moves a solution to the equivalent nearest a given joint vector.
+
+pub mod numeric;
+pub mod ur;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::Vector3;
 
-use crate::chain::{Chain, Joints, Link, Workspace};
+use crate::chain::{Chain, Joints, Link};
 use crate::error::{CoreError, Result};
-use crate::frame::{Frame, rotation_log};
+use crate::frame::Frame;
 use crate::jacobian::JacobianWorkspace;
+use ur::UrGeometry;
 
 /// Shoulder configuration: the wrist centre in front of axis 1 or behind it (overhead).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -85,8 +97,11 @@ impl std::fmt::Display for Config {
 pub struct IkSolution {
     /// Joint values, rad, inside the limits.
     pub q: Joints,
-    /// Configuration flags.
+    /// Configuration flags (meaningful only when `has_config`).
     pub config: Config,
+    /// Whether `config` means something: false for a chain in no analytic family (solved
+    /// by multi-start Newton), whose solutions have no defined configuration.
+    pub has_config: bool,
 }
 
 /// Most solutions a target can have here: 8 configurations for the analytic family; a
@@ -109,6 +124,7 @@ impl IkSolutions {
                 elbow: Elbow::Up,
                 wrist: Wrist::NoFlip,
             },
+            has_config: true,
         };
         Self {
             sols: [empty; MAX_SOLUTIONS],
@@ -191,8 +207,8 @@ fn near(x: f64, v: f64, tol: f64) -> bool {
 }
 
 impl Geometry {
-    fn of(links: &[Link; 6]) -> Result<Geometry> {
-        let bad = |reason: String| Err(CoreError::NotAnalytic { reason });
+    fn of(links: &[Link; 6]) -> std::result::Result<Geometry, String> {
+        let bad = |reason: String| Err(reason);
         let l = links;
         for (i, li) in l.iter().enumerate() {
             if li.beta.abs() > tol::FAMILY_ANGLE {
@@ -305,17 +321,67 @@ pub fn nearest_turn(chain: &Chain, q: &Joints, reference: &Joints) -> Joints {
     out
 }
 
+/// The analytic families, detected from the links (α, β and the lengths that must be 0).
+#[derive(Debug, Clone, Copy)]
+pub enum Family {
+    /// Offset shoulder, parallel axes 2–3, spherical wrist (KUKA, ABB, Fanuc).
+    SphericalWrist,
+    /// Parallel axes 2, 3 and 4, non-spherical wrist (Universal Robots).
+    Ur,
+}
+
+/// A family member's precomputed geometry.
+#[derive(Debug, Clone, Copy)]
+enum Solver {
+    Spherical(Geometry),
+    Ur(UrGeometry),
+}
+
+impl Solver {
+    fn of(links: &[Link; 6]) -> Result<Solver> {
+        match (Geometry::of(links), UrGeometry::of(links)) {
+            (Ok(g), _) => Ok(Solver::Spherical(g)),
+            (_, Ok(g)) => Ok(Solver::Ur(g)),
+            (Err(a), Err(b)) => Err(CoreError::NotAnalytic {
+                reason: format!("not a spherical-wrist arm ({a}) nor a UR-type arm ({b})"),
+            }),
+        }
+    }
+}
+
+/// Largest |α − nearest multiple of 90°| and |β| (rad) of a model still solved from its
+/// analytic projection (a calibrated model); beyond, multi-start Newton.
+pub const NEAR_FAMILY_RAD: f64 = 0.05;
+/// Largest length (mm) the projection sets to 0 (a4, a5, d5 of a spherical wrist; a5 of a
+/// UR) of a model still solved from its analytic projection.
+pub const NEAR_FAMILY_MM: f64 = 10.0;
+
+fn snap_quarter(a: f64) -> f64 {
+    (a / FRAC_PI_2).round() * FRAC_PI_2
+}
+
 impl Chain {
-    /// The nearest member of the analytic family: α snapped to the nearest multiple of
-    /// 90°, β, a4, a5, d5 and compliances set to 0. Its IK seeds the numerical solver.
+    /// The analytic family of this chain's geometry, if it is an exact member.
+    pub fn family(&self) -> Option<Family> {
+        match Solver::of(&self.links).ok()? {
+            Solver::Spherical(_) => Some(Family::SphericalWrist),
+            Solver::Ur(_) => Some(Family::Ur),
+        }
+    }
+
+    /// The nearest member of an analytic family: α snapped to the nearest multiple of
+    /// 90°, β and compliances set to 0, and the lengths the family needs at 0 (a4, a5, d5
+    /// of a spherical wrist when α3 snaps to ±90°; a5 of a UR arm, α3 ∈ {0°, 180°}). Its
+    /// IK seeds the numerical solver. (When the snapped α fit no family, the result is
+    /// in none and [`Chain::ik`] uses multi-start Newton.)
     pub fn analytic_projection(&self) -> Chain {
         let mut out = *self;
-        let quarter = FRAC_PI_2;
+        let ur = snap_quarter(self.links[3].alpha).cos().abs() > 0.5;
         for (i, l) in self.links.iter().enumerate() {
-            let alpha = (l.alpha / quarter).round() * quarter;
-            let (a, d) = match i {
-                4 => (0.0, 0.0),
-                5 => (0.0, l.d),
+            let alpha = snap_quarter(l.alpha);
+            let (a, d) = match (i, ur) {
+                (4, false) => (0.0, 0.0),
+                (5, _) => (0.0, l.d),
                 _ => (l.a, l.d),
             };
             let mut nl = Link::new(alpha, a, 0.0, d);
@@ -328,37 +394,45 @@ impl Chain {
         out
     }
 
+    /// The projection's solver, if the projection is a family member within
+    /// [`NEAR_FAMILY_RAD`] / [`NEAR_FAMILY_MM`] of this chain.
+    fn near_solver(&self) -> Result<(Chain, Solver)> {
+        let proj = self.analytic_projection();
+        let solver = Solver::of(&proj.links)?;
+        let mut angle: f64 = 0.0;
+        let mut length: f64 = 0.0;
+        for (l, p) in self.links.iter().zip(&proj.links) {
+            angle = angle.max((l.alpha - p.alpha).abs()).max(l.beta.abs());
+            length = length.max((l.a - p.a).abs()).max((l.d - p.d).abs());
+        }
+        if angle > NEAR_FAMILY_RAD || length > NEAR_FAMILY_MM {
+            return Err(CoreError::NotAnalytic {
+                reason: format!(
+                    "the model is {:.3} degrees and {length:.3} mm from the nearest analytic \
+                     arm: no configuration flags (inverse kinematics is numerical)",
+                    angle.to_degrees()
+                ),
+            });
+        }
+        Ok((proj, solver))
+    }
+
     /// Whether the analytic solver is exact for this chain (family member, no compliance).
     pub fn is_analytic(&self) -> bool {
-        !self.has_compliance && Geometry::of(&self.links).is_ok()
+        !self.has_compliance && Solver::of(&self.links).is_ok()
     }
 
     /// The configuration flags of `q` (from the analytic projection's geometry).
+    ///
+    /// Errors: [`CoreError::NotAnalytic`] for a chain not near any analytic family (its
+    /// solutions have no flags).
     pub fn configuration(&self, q: &Joints) -> Result<Config> {
-        let proj = self.analytic_projection();
-        let g = Geometry::of(&proj.links)?;
+        let (proj, solver) = self.near_solver()?;
         let th: [f64; 6] = std::array::from_fn(|i| q[i] + proj.links[i].offset);
-        let mut f = Frame::IDENTITY;
-        for i in 0..4 {
-            f = f * proj.links[i].transform(th[i]);
+        match solver {
+            Solver::Spherical(g) => Ok(spherical_configuration(&proj, &g, &th)),
+            Solver::Ur(g) => Ok(ur::configuration(&proj, &g, &th)),
         }
-        let u = g.u_of(&f.p);
-        let (s, c) = th[0].sin_cos();
-        let front = c * u[0] + s * u[1] >= 0.0;
-        let elbow_sin = (th[2] + g.psi).sin();
-        Ok(Config {
-            shoulder: if front {
-                Shoulder::Front
-            } else {
-                Shoulder::Back
-            },
-            elbow: elbow_of_sign(elbow_sin, &g),
-            wrist: if th[4].sin() >= 0.0 {
-                Wrist::NoFlip
-            } else {
-                Wrist::Flip
-            },
-        })
     }
 
     /// Analytic IK of a TCP pose in the world frame: every configuration inside the limits.
@@ -377,10 +451,7 @@ impl Chain {
         let mut out = IkSolutions::new();
         for s in raw.iter() {
             if let Some(q) = fit_limits(&s.q, &self.limits) {
-                out.push(IkSolution {
-                    q,
-                    config: s.config,
-                });
+                out.push(IkSolution { q, ..*s });
             }
         }
         if out.is_empty() {
@@ -396,8 +467,15 @@ impl Chain {
     /// reach is clamped to the boundary, and singular branches give a representative seed
     /// instead of an error.
     fn ik_analytic_raw(&self, target: &Frame, seeding: bool) -> Result<IkSolutions> {
-        let g = Geometry::of(&self.links)?;
         let t06 = self.base.inverse() * *target * self.tool.inverse();
+        match Solver::of(&self.links)? {
+            Solver::Spherical(g) => self.ik_spherical_raw(&g, &t06, seeding),
+            Solver::Ur(g) => ur::solve(self, &g, &t06, seeding),
+        }
+    }
+
+    /// [`Chain::ik_analytic_raw`] of the spherical-wrist family, `t06` the flange in F0.
+    fn ik_spherical_raw(&self, g: &Geometry, t06: &Frame, seeding: bool) -> Result<IkSolutions> {
         let z6 = t06.r.column(2).into_owned();
         let wc = t06.p - z6 * g.d6;
         let u = g.u_of(&wc);
@@ -458,9 +536,9 @@ impl Chain {
                 let arm = Arm {
                     th: [th1, th2, th3],
                     shoulder,
-                    elbow: elbow_of_sign(sign, &g),
+                    elbow: elbow_of_sign(sign, g),
                 };
-                if let Err(e) = self.wrist_solutions(&g, &t06, &arm, seeding, &mut out) {
+                if let Err(e) = self.wrist_solutions(g, t06, &arm, seeding, &mut out) {
                     first_err.get_or_insert(e);
                 }
             }
@@ -517,14 +595,16 @@ impl Chain {
                     elbow: arm.elbow,
                     wrist,
                 },
+                has_config: true,
             });
         }
         Ok(())
     }
 
-    /// IK of a TCP pose in the world frame for any model: analytic where it is exact,
-    /// otherwise damped Newton on the full model from every analytic seed of the
-    /// projection. Solutions are inside the limits: one per configuration, and near the
+    /// IK of a TCP pose in the world frame for any model: analytic where it is exact;
+    /// for a model near a family member (calibrated), damped Newton on the full model
+    /// from every analytic seed of the projection; otherwise multi-start Newton
+    /// ([`numeric`]). Solutions are inside the limits: one per configuration, and near the
     /// wrist singularity of a calibrated model every distinct one found (up to
     /// [`MAX_SOLUTIONS`]).
     pub fn ik(&self, target: &Frame) -> Result<IkSolutions> {
@@ -532,36 +612,47 @@ impl Chain {
         if self.is_analytic() {
             return self.ik_analytic(target);
         }
-        let proj = self.analytic_projection();
+        let Ok((proj, solver)) = self.near_solver() else {
+            return self.ik_multi_start(target);
+        };
         let seeds = proj.ik_analytic_raw(target, true)?;
         let mut jw = JacobianWorkspace::new();
         let mut out = IkSolutions::new();
         let mut last_err = None;
         for s in seeds.iter() {
-            // Near the wrist singularity only θ4 + θ6 is well defined, and a calibrated
-            // (not quite spherical) wrist has several solutions there: seed the split at
-            // several angles so that Newton finds each.
-            let near_wrist = (s.q[4] + self.links[4].offset).sin().abs() < WRIST_SEED_ZONE;
+            // Near the wrist singularity (sin θ4 = 0 in 0-based joints, for both families)
+            // only a sum of joint angles is well defined, and a calibrated wrist has
+            // several solutions there: seed the split at several angles so that Newton
+            // finds each.
+            let th4 = s.q[4] + self.links[4].offset;
+            let near_wrist = th4.sin().abs() < WRIST_SEED_ZONE;
             let splits = if near_wrist { WRIST_SPLITS } else { 1 };
+            let counter = match solver {
+                Solver::Spherical(_) => {
+                    -(self.links[4].alpha.signum() * self.links[5].alpha.signum())
+                }
+                Solver::Ur(g) => g.wrist_split_sign(th4),
+            };
             for k in 0..splits {
                 let shift = TAU * k as f64 / splits as f64;
                 let mut seed = s.q;
                 seed[3] += shift;
-                seed[5] -= shift * (self.links[4].alpha.signum() * self.links[5].alpha.signum());
+                seed[5] += shift * counter;
                 match self.ik_numeric(target, &seed, &mut jw) {
                     Ok(q) => match fit_limits(&q, &self.limits) {
                         Some(q) => {
                             // Newton may slide into a neighbouring branch near a boundary:
                             // the flags are those of where it converged.
                             let config = self.configuration(&q)?;
-                            let known = out.iter().any(|o| {
-                                o.q.iter().zip(&q).all(|(a, b)| {
-                                    let d = (a - b).rem_euclid(TAU);
-                                    d.min(TAU - d) < 1e-7
-                                })
-                            });
+                            let known = out
+                                .iter()
+                                .any(|o| o.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)));
                             if !known {
-                                out.push(IkSolution { q, config });
+                                out.push(IkSolution {
+                                    q,
+                                    config,
+                                    has_config: true,
+                                });
                             }
                         }
                         None => {
@@ -578,101 +669,6 @@ impl Chain {
             return Err(last_err.unwrap_or(CoreError::OutsideLimits { n: seeds.len() }));
         }
         Ok(out)
-    }
-
-    /// Damped Newton (Levenberg–Marquardt) on the full model, compliance included, from
-    /// `seed` (rad). Converges to 1e-11 mm / 1e-13 rad; fails with `Unreachable` when no
-    /// damped step gets closer (the branch's nearest pose is off the target) and with
-    /// `NoConvergence` when the iterations run out.
-    ///
-    /// The Jacobian is that of the full model ([`Chain::joint_jacobian`], the deflection's
-    /// change with q included), so convergence stays quadratic near singularities.
-    pub fn ik_numeric(
-        &self,
-        target: &Frame,
-        seed: &Joints,
-        jw: &mut JacobianWorkspace,
-    ) -> Result<Joints> {
-        check_frame(target)?;
-        // Weight of rotation errors against position errors: a characteristic length, mm.
-        const L: f64 = 500.0;
-        const MAX_ITER: usize = 100;
-        let residual = |ws: &Workspace| -> (Vector6<f64>, f64, f64) {
-            let dp = target.p - ws.tcp.p;
-            let dr = rotation_log(&(target.r * ws.tcp.r.transpose()));
-            let e = Vector6::new(dp[0], dp[1], dp[2], L * dr[0], L * dr[1], L * dr[2]);
-            (e, dp.norm(), dr.norm())
-        };
-        let mut q = *seed;
-        self.fk(&q, &mut jw.fk);
-        let (mut e, mut ep, mut er) = residual(&jw.fk);
-        let mut lambda = 1e-9;
-        let (mut iterations, mut stalled) = (0, false);
-        for _ in 0..MAX_ITER {
-            if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
-                return Ok(q);
-            }
-            let mut j = self.joint_jacobian(&q, jw);
-            for c in 0..6 {
-                for r in 3..6 {
-                    j[(r, c)] *= L;
-                }
-            }
-            let jt = j.transpose();
-            let jtj = jt * j;
-            let g = jt * e;
-            let cost = e.norm_squared();
-            let mut improved = false;
-            for _ in 0..12 {
-                let a: Matrix6<f64> = jtj + Matrix6::identity() * (lambda * (1.0 + jtj.trace()));
-                let Some(dq) = a.cholesky().map(|ch| ch.solve(&g)) else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let mut qn = q;
-                for i in 0..6 {
-                    qn[i] += dq[i];
-                }
-                self.fk(&qn, &mut jw.fk);
-                let (en, epn, ern) = residual(&jw.fk);
-                if en.norm_squared() < cost || (epn < tol::NUM_POS_MM && ern < tol::NUM_ROT_RAD) {
-                    q = qn;
-                    e = en;
-                    ep = epn;
-                    er = ern;
-                    lambda = (lambda * 0.1).max(1e-15);
-                    improved = true;
-                    break;
-                }
-                lambda *= 10.0;
-            }
-            if !improved {
-                // Restore the workspace to q for the caller, then give up.
-                self.fk(&q, &mut jw.fk);
-                stalled = true;
-                break;
-            }
-            iterations += 1;
-        }
-        if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
-            return Ok(q);
-        }
-        if stalled {
-            // No step, however damped, gets closer: a local minimum of the pose error, i.e.
-            // the nearest the arm gets from this branch (past the edge of the workspace, or
-            // a target the calibrated arm cannot reach although the nominal one can).
-            return Err(CoreError::Unreachable {
-                reason: format!(
-                    "the nearest pose this branch reaches is {ep:.3e} mm and {er:.3e} rad \
-                     away (the target is at or beyond the edge of the workspace)"
-                ),
-            });
-        }
-        Err(CoreError::NoConvergence {
-            iterations,
-            position_mm: ep,
-            rotation_rad: er,
-        })
     }
 }
 
@@ -693,6 +689,37 @@ fn elbow_of_sign(sign: f64, g: &Geometry) -> Elbow {
     } else {
         Elbow::Down
     }
+}
+
+/// The configuration of joint angles θ (offsets included) of a spherical-wrist chain.
+fn spherical_configuration(proj: &Chain, g: &Geometry, th: &[f64; 6]) -> Config {
+    let mut f = Frame::IDENTITY;
+    for (i, t) in th.iter().enumerate().take(4) {
+        f = f * proj.links[i].transform(*t);
+    }
+    let u = g.u_of(&f.p);
+    let (s, c) = th[0].sin_cos();
+    let front = c * u[0] + s * u[1] >= 0.0;
+    let elbow_sin = (th[2] + g.psi).sin();
+    Config {
+        shoulder: if front {
+            Shoulder::Front
+        } else {
+            Shoulder::Back
+        },
+        elbow: elbow_of_sign(elbow_sin, g),
+        wrist: if th[4].sin() >= 0.0 {
+            Wrist::NoFlip
+        } else {
+            Wrist::Flip
+        },
+    }
+}
+
+/// Whether two joint values are equal up to whole turns (1e-7 rad).
+fn same_mod_turn(a: f64, b: f64) -> bool {
+    let d = (a - b).rem_euclid(TAU);
+    d.min(TAU - d) < 1e-7
 }
 
 fn wrap_pi(v: f64) -> f64 {
