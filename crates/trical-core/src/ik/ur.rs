@@ -205,10 +205,7 @@ pub(super) fn solve(
     let u = g.u_of(&p);
     let r = u[0].hypot(u[1]);
     let k = g.s1 * g.lat;
-    if r < tol::SHOULDER_MM && !seeding {
-        return Err(CoreError::Singular { kind: "shoulder" });
-    }
-    if k.abs() > r && !(seeding && k.abs() <= 1.02 * r) {
+    if k.abs() > r + tol::SHOULDER_MM && !(seeding && k.abs() <= 1.02 * r) {
         return Err(CoreError::Unreachable {
             reason: format!(
                 "the wrist point is {r:.3} mm from axis 1, inside the arm plane's lateral \
@@ -217,8 +214,15 @@ pub(super) fn solve(
             ),
         });
     }
+    if r < tol::SHOULDER_MM && !seeding {
+        return Err(CoreError::Singular { kind: "shoulder" });
+    }
     let phi = u[1].atan2(u[0]);
-    let asn = (k / r.max(k.abs()).max(1e-300)).clamp(-1.0, 1.0).asin();
+    let mut asn = (k / r.max(k.abs()).max(1e-300)).clamp(-1.0, 1.0).asin();
+    if seeding {
+        // Seeds on either side of the front/back boundary start apart (as the elbow's).
+        asn = asn.clamp(SEED_SPLIT - PI / 2.0, PI / 2.0 - SEED_SPLIT);
+    }
     let mut out = IkSolutions::new();
     let mut first_err = None;
     for (shoulder, th0) in [
