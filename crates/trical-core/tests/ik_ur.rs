@@ -393,3 +393,78 @@ fn bad_targets_are_errors_not_panics_or_nan() {
         Err(e) => assert!(matches!(e, CoreError::Singular { kind: "wrist" }), "{e}"),
     }
 }
+
+#[test]
+fn a_calibrated_ur_near_its_wrist_singularity_finds_the_joints_that_made_the_target() {
+    // sin θ4 → 0: only θ3 + θ5 is well defined on the projection; the split seeds find q.
+    let chain = calibrated_ur();
+    let mut ws = Workspace::new();
+    let mut rng = common::rng(26);
+    for k in 0..60 {
+        let mut q = common::random_q(&chain, &mut rng, 0.0);
+        q[4] = [1e-3, -2e-3, 5e-3, PI + 3e-3][k % 4] - chain.links[4].offset;
+        let target = chain.fk(&q, &mut ws);
+        let Ok(sols) = chain.ik(&target) else {
+            continue;
+        };
+        for s in sols.iter() {
+            let (dp, dr) = chain.fk(&s.q, &mut ws).distance(&target);
+            assert!(dp < 1e-9 && dr < 1e-10, "{dp} {dr}");
+        }
+        assert!(
+            sols.iter()
+                .any(|s| s.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b))),
+            "{q:?} not found among {:?}",
+            sols.iter().map(|s| s.q).collect::<Vec<_>>()
+        );
+    }
+}
+
+#[test]
+fn compensation_works_for_a_ur_and_for_a_chain_in_no_family() {
+    // The calibrated IK of a desired pose reaches it on the calibrated model, in the
+    // nominal configuration where there is one.
+    let mut ws = Workspace::new();
+    let mut perturbed = generic();
+    let offset = perturbed.links[2].offset;
+    perturbed.links[2] = Link::new(perturbed.links[2].alpha + 1e-3, 400.3, 0.0, -30.2);
+    perturbed.links[2].offset = offset + 2e-4;
+    for (nominal, calibrated, flagged) in [
+        (ur10e_variant(), calibrated_ur(), true),
+        (generic(), perturbed, false),
+    ] {
+        let mut rng = common::rng(27);
+        let mut done = 0;
+        for _ in 0..40 {
+            let q = common::random_q(&nominal, &mut rng, 0.1);
+            // Clear of the singularities, where small errors move the joints far.
+            let th = |i: usize| q[i] + nominal.links[i].offset;
+            if flagged && (!regular(&nominal, &q) || th(2).sin().abs() < 0.2) {
+                continue;
+            }
+            let desired = nominal.fk(&q, &mut ws);
+            let Ok(qc) = trical_core::compensate::calibrated_joints(
+                &calibrated,
+                &nominal,
+                &desired,
+                Some(&q),
+            ) else {
+                continue;
+            };
+            let (dp, dr) = calibrated.fk(&qc, &mut ws).distance(&desired);
+            assert!(dp < 1e-9 && dr < 1e-10, "{dp} {dr}");
+            if flagged {
+                assert_eq!(
+                    calibrated.configuration(&qc).unwrap(),
+                    nominal.configuration(&q).unwrap()
+                );
+            }
+            // Calibration-sized errors: the fake pose (nominal FK of the compensated
+            // joints) is millimetres from the desired one, not another branch.
+            let fake = nominal.fk(&qc, &mut ws);
+            assert!((fake.p - desired.p).norm() < 10.0, "{flagged} {q:?} {qc:?}");
+            done += 1;
+        }
+        assert!(done > 30, "{done}");
+    }
+}
