@@ -4,7 +4,7 @@
 //! to 8: shoulder front/back × elbow up/down × wrist flip/no-flip) inside the limits:
 //!
 //! - **spherical wrist** (KUKA, ABB, Fanuc; thesis §3.4): an offset shoulder (α0 ∈ {0°,
-//!   180°}, α1 = ±90°), parallel axes 2 and 3 (α2 = 0, β = 0), an elbow offset (a3) and a
+//!   180°}, α1 = ±90°), parallel axes 2 and 3 (α2 ∈ {0°, 180°}, β = 0), an elbow offset (a3) and a
 //!   spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0), for any link lengths, lateral
 //!   offsets d2 + d3, base and tool;
 //! - **UR** (Universal Robots and alike, [`ur`]): axes 2, 3 and 4 parallel, a
@@ -191,12 +191,13 @@ struct Geometry {
     d1: f64,
     s1: f64, // sin α1 = ±1
     a1: f64,
-    lat: f64, // d2 + d3
+    lat: f64, // d2 + c2·d3
     a2: f64,
-    b: [f64; 2], // wrist centre in frame 3, in the plane of axes 2–3: (a3, −sin α3·d4)
+    c2: f64,     // cos α2 = ±1 (α2 ∈ {0, π}: an Rx(π) reverses θ3 and mirrors what follows)
+    b: [f64; 2], // wrist centre in frame 3, in the plane of axes 2–3: (a3, −c2·sin α3·d4)
     psi: f64,
     len_b: f64,
-    s3: f64,
+    s3: f64, // c2 · sin α3: the sign of the equivalent chain with α2 = 0
     s4: f64,
     s5: f64,
     d6: f64,
@@ -225,8 +226,10 @@ impl Geometry {
         if !right(l[1].alpha) {
             return bad("alpha1 must be ±90 degrees".into());
         }
-        if !near(l[2].alpha, 0.0, tol::FAMILY_ANGLE) {
-            return bad("alpha2 must be 0 (axes 2 and 3 parallel)".into());
+        if !(near(l[2].alpha, 0.0, tol::FAMILY_ANGLE)
+            || near(l[2].alpha.abs(), PI, tol::FAMILY_ANGLE))
+        {
+            return bad("alpha2 must be 0 or 180 degrees (axes 2 and 3 parallel)".into());
         }
         for k in 3..6 {
             if !right(l[k].alpha) {
@@ -241,7 +244,10 @@ impl Geometry {
         if l[2].a.abs() < 1e-9 {
             return bad("a2 (upper arm) must not be 0".into());
         }
-        let s3 = l[3].alpha.signum();
+        // With α2 = π, Rx(π) Rz(θ3) = Rz(−θ3) Rx(π): the chain equals one with α2 = 0,
+        // θ3 → −θ3, d3 → −d3, α3 → α3 + π, which is what c2 folds in.
+        let c2 = l[2].alpha.cos().signum();
+        let s3 = c2 * l[3].alpha.signum();
         let b = [l[3].a, -s3 * l[3].d];
         let len_b = b[0].hypot(b[1]);
         if len_b < 1e-9 {
@@ -253,8 +259,9 @@ impl Geometry {
             d1: l[0].d,
             s1: l[1].alpha.signum(),
             a1: l[1].a,
-            lat: l[1].d + l[2].d,
+            lat: l[1].d + c2 * l[2].d,
             a2: l[2].a,
+            c2,
             b,
             psi: b[1].atan2(b[0]),
             len_b,
@@ -528,13 +535,14 @@ impl Chain {
                 dd.acos()
             };
             for sign in [1.0, -1.0] {
-                let th3 = -g.psi + sign * acs;
-                let (s3, c3) = th3.sin_cos();
+                // φ = c2·θ3, the elbow angle of the equivalent chain with α2 = 0.
+                let phi3 = -g.psi + sign * acs;
+                let (s3, c3) = phi3.sin_cos();
                 let qx = g.a2 + c3 * g.b[0] - s3 * g.b[1];
                 let qy = s3 * g.b[0] + c3 * g.b[1];
                 let th2 = p[1].atan2(p[0]) - qy.atan2(qx);
                 let arm = Arm {
-                    th: [th1, th2, th3],
+                    th: [th1, th2, g.c2 * phi3],
                     shoulder,
                     elbow: elbow_of_sign(sign, g),
                 };
@@ -700,7 +708,7 @@ fn spherical_configuration(proj: &Chain, g: &Geometry, th: &[f64; 6]) -> Config 
     let u = g.u_of(&f.p);
     let (s, c) = th[0].sin_cos();
     let front = c * u[0] + s * u[1] >= 0.0;
-    let elbow_sin = (th[2] + g.psi).sin();
+    let elbow_sin = (g.c2 * th[2] + g.psi).sin();
     Config {
         shoulder: if front {
             Shoulder::Front
