@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the hot kinematics: FK to the TCP with compliance, analytic IK,
+//! Criterion benchmarks of the hot kinematics: FK to the TCP with compliance, analytic IK
+//! (spherical wrist and UR),
 //! numerical IK on a calibrated model, holding torques. Goals (issue 2): FK ≤ 200 ns,
 //! analytic IK (all solutions) ≤ 2 µs. Results go to BENCHMARKS.md.
 
@@ -69,6 +70,23 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) & 1023;
             black_box(thesis.ik(black_box(&targets_cal[k])).ok())
+        })
+    });
+    // UR5e (UR's DH table in MDH): the UR closed form, on the KR6 joint spread.
+    let mut ur = nominal;
+    let alpha = [0.0f64, 90.0, 0.0, 0.0, 90.0, -90.0];
+    let a = [0.0, 0.0, -425.0, -392.2, 0.0, 0.0];
+    let d = [162.5, 0.0, 0.0, 133.3, 99.7, 99.6];
+    for i in 0..6 {
+        ur.links[i] = trical_core::Link::new(alpha[i].to_radians(), a[i], 0.0, d[i]);
+    }
+    ur.limits = [[-std::f64::consts::TAU, std::f64::consts::TAU]; 6];
+    ur.has_compliance = false;
+    let targets_ur: Vec<_> = qs.iter().map(|q| ur.fk(q, &mut ws)).collect();
+    c.bench_function("ik_analytic_all_solutions (UR5e)", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            black_box(ur.ik_analytic(black_box(&targets_ur[k])).ok())
         })
     });
 }
