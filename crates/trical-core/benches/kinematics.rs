@@ -1,7 +1,6 @@
 //! Criterion benchmarks of the hot kinematics: FK to the TCP with compliance, analytic IK
-//! (spherical wrist and UR),
-//! numerical IK on a calibrated model, holding torques. Goals (issue 2): FK ≤ 200 ns,
-//! analytic IK (all solutions) ≤ 2 µs. Results go to BENCHMARKS.md.
+//! (spherical wrist and UR), numerical IK on a calibrated model, holding torques. Goals
+//! (issue 2): FK ≤ 200 ns, analytic IK (all solutions) ≤ 2 µs. Results go to BENCHMARKS.md.
 
 use std::hint::black_box;
 

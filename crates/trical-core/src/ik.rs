@@ -370,21 +370,46 @@ fn snap_quarter(a: f64) -> f64 {
 impl Chain {
     /// The analytic family of this chain's geometry, if it is an exact member.
     pub fn family(&self) -> Option<Family> {
-        match Solver::of(&self.links).ok()? {
+        match Solver::of(&self.first_link_in_base().links).ok()? {
             Solver::Spherical(_) => Some(Family::SphericalWrist),
             Solver::Ur(_) => Some(Family::Ur),
         }
     }
 
-    /// The nearest member of an analytic family: α snapped to the nearest multiple of
-    /// 90°, β and compliances set to 0, and the lengths the family needs at 0 (a4, a5, d5
-    /// of a spherical wrist when α3 snaps to ±90°; a5 of a UR arm, α3 ∈ {0°, 180°}). Its
-    /// IK seeds the numerical solver. (When the snapped α fit no family, the result is
-    /// in none and [`Chain::ik`] uses multi-start Newton.)
+    /// The chain with the constant part of link 0, `Rx(α0) Tx(a0) Ry(β0)`, moved into the
+    /// base frame (the same FK): what precedes joint 1 never constrains the IK, so the
+    /// families are checked and solved on this form, and any α0, a0, β0 is allowed.
+    fn first_link_in_base(&self) -> Chain {
+        let mut out = *self;
+        let l = self.links[0];
+        out.base = self.base * Frame::new(l.r_ab, Vector3::new(l.a, 0.0, 0.0));
+        let mut n = Link::new(0.0, 0.0, 0.0, l.d);
+        n.offset = l.offset;
+        n.compliance = l.compliance;
+        n.mass = l.mass;
+        n.com = l.com;
+        out.links[0] = n;
+        out
+    }
+
+    /// The nearest member of an analytic family: α of links 1–5 snapped to the nearest
+    /// multiple of 90°, β of links 1–5 and compliances set to 0, and the lengths the
+    /// family needs at 0 (a4, a5, d5 of a spherical wrist when α3 snaps to ±90°; a5 of a
+    /// UR arm, α3 ∈ {0°, 180°}); link 0 as it is (its constant part is the base's). Its IK
+    /// seeds the numerical solver. (When the snapped α fit no family, the result is in
+    /// none and [`Chain::ik`] uses multi-start Newton.)
     pub fn analytic_projection(&self) -> Chain {
         let mut out = *self;
         let ur = snap_quarter(self.links[3].alpha).cos().abs() > 0.5;
         for (i, l) in self.links.iter().enumerate() {
+            if i == 0 {
+                let mut nl = Link::new(l.alpha, l.a, l.beta, l.d);
+                nl.offset = l.offset;
+                nl.mass = l.mass;
+                nl.com = l.com;
+                out.links[0] = nl;
+                continue;
+            }
             let alpha = snap_quarter(l.alpha);
             let (a, d) = match (i, ur) {
                 (4, false) => (0.0, 0.0),
@@ -404,11 +429,11 @@ impl Chain {
     /// The projection's solver, if the projection is a family member within
     /// [`NEAR_FAMILY_RAD`] / [`NEAR_FAMILY_MM`] of this chain.
     fn near_solver(&self) -> Result<(Chain, Solver)> {
-        let proj = self.analytic_projection();
+        let proj = self.analytic_projection().first_link_in_base();
         let solver = Solver::of(&proj.links)?;
         let mut angle: f64 = 0.0;
         let mut length: f64 = 0.0;
-        for (l, p) in self.links.iter().zip(&proj.links) {
+        for (l, p) in self.links.iter().zip(&proj.links).skip(1) {
             angle = angle.max((l.alpha - p.alpha).abs()).max(l.beta.abs());
             length = length.max((l.a - p.a).abs()).max((l.d - p.d).abs());
         }
@@ -426,7 +451,7 @@ impl Chain {
 
     /// Whether the analytic solver is exact for this chain (family member, no compliance).
     pub fn is_analytic(&self) -> bool {
-        !self.has_compliance && Solver::of(&self.links).is_ok()
+        !self.has_compliance && Solver::of(&self.first_link_in_base().links).is_ok()
     }
 
     /// The configuration flags of `q` (from the analytic projection's geometry).
@@ -438,7 +463,11 @@ impl Chain {
         let th: [f64; 6] = std::array::from_fn(|i| q[i] + proj.links[i].offset);
         match solver {
             Solver::Spherical(g) => Ok(spherical_configuration(&proj, &g, &th)),
-            Solver::Ur(g) => Ok(ur::configuration(&proj, &g, &th)),
+            Solver::Ur(g) => Ok(ur::configuration(
+                &proj,
+                &g.with_first_link(&self.links[0]),
+                &th,
+            )),
         }
     }
 
@@ -474,10 +503,11 @@ impl Chain {
     /// reach is clamped to the boundary, and singular branches give a representative seed
     /// instead of an error.
     fn ik_analytic_raw(&self, target: &Frame, seeding: bool) -> Result<IkSolutions> {
-        let t06 = self.base.inverse() * *target * self.tool.inverse();
-        match Solver::of(&self.links)? {
-            Solver::Spherical(g) => self.ik_spherical_raw(&g, &t06, seeding),
-            Solver::Ur(g) => ur::solve(self, &g, &t06, seeding),
+        let c = self.first_link_in_base();
+        let t06 = c.base.inverse() * *target * c.tool.inverse();
+        match Solver::of(&c.links)? {
+            Solver::Spherical(g) => c.ik_spherical_raw(&g, &t06, seeding),
+            Solver::Ur(g) => ur::solve(&c, &g.with_first_link(&self.links[0]), &t06, seeding, 0),
         }
     }
 
@@ -623,60 +653,108 @@ impl Chain {
         let Ok((proj, solver)) = self.near_solver() else {
             return self.ik_multi_start(target);
         };
-        let seeds = proj.ik_analytic_raw(target, true)?;
-        let mut jw = JacobianWorkspace::new();
-        let mut out = IkSolutions::new();
-        let mut last_err = None;
-        for s in seeds.iter() {
-            // Near the wrist singularity (sin θ4 = 0 in 0-based joints, for both families)
-            // only a sum of joint angles is well defined, and a calibrated wrist has
-            // several solutions there: seed the split at several angles so that Newton
-            // finds each.
-            let th4 = s.q[4] + self.links[4].offset;
-            let near_wrist = th4.sin().abs() < WRIST_SEED_ZONE;
-            let splits = if near_wrist { WRIST_SPLITS } else { 1 };
-            let counter = match solver {
-                Solver::Spherical(_) => {
-                    -(self.links[4].alpha.signum() * self.links[5].alpha.signum())
-                }
-                Solver::Ur(g) => g.wrist_split_sign(th4),
-            };
-            for k in 0..splits {
-                let shift = TAU * k as f64 / splits as f64;
-                let mut seed = s.q;
-                seed[3] += shift;
-                seed[5] += shift * counter;
-                match self.ik_numeric(target, &seed, &mut jw) {
-                    Ok(q) => match fit_limits(&q, &self.limits) {
-                        Some(q) => {
-                            // Newton may slide into a neighbouring branch near a boundary:
-                            // the flags are those of where it converged.
-                            let config = self.configuration(&q)?;
-                            let known = out
-                                .iter()
-                                .any(|o| o.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)));
-                            if !known {
-                                out.push(IkSolution {
-                                    q,
-                                    config,
-                                    has_config: true,
-                                });
-                            }
-                        }
-                        None => {
-                            last_err.get_or_insert(CoreError::OutsideLimits { n: seeds.len() });
-                        }
-                    },
-                    Err(e) => {
-                        last_err.get_or_insert(e);
+        let mut acc = NewtonSeeds {
+            chain: self,
+            target,
+            jw: JacobianWorkspace::new(),
+            out: IkSolutions::new(),
+            last_err: None,
+            n: 0,
+        };
+        match solver {
+            Solver::Spherical(_) => {
+                let seeds = proj.ik_analytic_raw(target, true)?;
+                let counter = -(self.links[4].alpha.signum() * self.links[5].alpha.signum());
+                for s in seeds.iter() {
+                    // Near the wrist singularity only θ4 + θ6 is well defined, and a
+                    // calibrated (not quite spherical) wrist has several solutions there:
+                    // seed the split at several angles so that Newton finds each.
+                    let th4 = s.q[4] + self.links[4].offset;
+                    let near_wrist = th4.sin().abs() < WRIST_SEED_ZONE;
+                    let splits = if near_wrist { WRIST_SPLITS } else { 1 };
+                    for k in 0..splits {
+                        let shift = TAU * k as f64 / splits as f64;
+                        let mut seed = s.q;
+                        seed[3] += shift;
+                        seed[5] += shift * counter;
+                        acc.run(&seed)?;
                     }
                 }
             }
+            Solver::Ur(g) => {
+                // The UR's wrist singularity splits by Σ inside the closed form (the arm
+                // moves with Σ): see `ur::solve`.
+                let c = &proj;
+                let g = g.with_first_link(&self.links[0]);
+                let t06 = c.base.inverse() * *target * c.tool.inverse();
+                let mut first = None;
+                for step in 0..ur::SIGMA_STEPS {
+                    match ur::solve(c, &g, &t06, true, step) {
+                        Ok(seeds) => {
+                            for s in seeds.iter() {
+                                acc.run(&s.q)?;
+                            }
+                        }
+                        Err(e) if step == 0 => first = Some(e),
+                        Err(_) => {}
+                    }
+                }
+                if let (Some(e), 0) = (first, acc.n) {
+                    return Err(e);
+                }
+            }
         }
-        if out.is_empty() {
-            return Err(last_err.unwrap_or(CoreError::OutsideLimits { n: seeds.len() }));
+        if acc.out.is_empty() {
+            return Err(acc
+                .last_err
+                .unwrap_or(CoreError::OutsideLimits { n: acc.n }));
         }
-        Ok(out)
+        Ok(acc.out)
+    }
+}
+
+/// Damped Newton from analytic seeds, the distinct solutions inside the limits kept.
+struct NewtonSeeds<'a> {
+    chain: &'a Chain,
+    target: &'a Frame,
+    jw: JacobianWorkspace,
+    out: IkSolutions,
+    last_err: Option<CoreError>,
+    /// Seeds run.
+    n: usize,
+}
+
+impl NewtonSeeds<'_> {
+    /// Newton from `seed`; a new solution inside the limits is kept with the flags of where
+    /// it converged (Newton may slide into a neighbouring branch near a boundary).
+    fn run(&mut self, seed: &Joints) -> Result<()> {
+        self.n += 1;
+        match self.chain.ik_numeric(self.target, seed, &mut self.jw) {
+            Ok(q) => match fit_limits(&q, &self.chain.limits) {
+                Some(q) => {
+                    let config = self.chain.configuration(&q)?;
+                    let known = self
+                        .out
+                        .iter()
+                        .any(|o| o.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)));
+                    if !known {
+                        self.out.push(IkSolution {
+                            q,
+                            config,
+                            has_config: true,
+                        });
+                    }
+                }
+                None => {
+                    self.last_err
+                        .get_or_insert(CoreError::OutsideLimits { n: self.n });
+                }
+            },
+            Err(e) => {
+                self.last_err.get_or_insert(e);
+            }
+        }
+        Ok(())
     }
 }
 

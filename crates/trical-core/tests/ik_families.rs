@@ -88,3 +88,56 @@ fn alpha2_of_180_degrees_is_the_same_arm_and_solved_in_closed_form() {
         checked += 1;
     }
 }
+
+#[test]
+fn any_first_link_is_absorbed_by_the_base() {
+    // Rx(α0) Tx(a0) Ry(β0) precede joint 1 and never constrain the IK: the KR6 and a UR5e
+    // with a skewed first link are still solved in closed form.
+    let kr = Chain::new(&common::nominal());
+    let mut ur = kr;
+    let alpha = [0.0f64, 90.0, 0.0, 0.0, 90.0, -90.0];
+    let a = [0.0, 0.0, -425.0, -392.2, 0.0, 0.0];
+    let d = [162.5, 0.0, 0.0, 133.3, 99.7, 99.6];
+    for i in 0..6 {
+        ur.links[i] = Link::new(alpha[i].to_radians(), a[i], 0.0, d[i]);
+    }
+    ur.limits = [[-TAU, TAU]; 6];
+    ur.has_compliance = false;
+    let mut ws = Workspace::new();
+    for (name, mut c, family) in [("KR6", kr, "spherical"), ("UR5e", ur, "ur")] {
+        let l0 = c.links[0];
+        let mut n = Link::new(0.65, 12.0, 0.1, l0.d);
+        n.offset = 0.3;
+        c.links[0] = n;
+        assert!(c.is_analytic(), "{name}");
+        assert_eq!(
+            matches!(c.family(), Some(Family::Ur)),
+            family == "ur",
+            "{name}"
+        );
+        let mut rng = common::rng(31);
+        let mut checked = 0;
+        for _ in 0..400 {
+            let q = common::random_q(&c, &mut rng, 0.02);
+            let th = |i: usize| q[i] + c.links[i].offset;
+            if th(4).sin().abs() < 0.02 || th(2).sin().abs() < 0.02 {
+                continue;
+            }
+            let target = c.fk(&q, &mut ws);
+            let Ok(sols) = c.ik_analytic(&target) else {
+                continue;
+            };
+            for s in sols.iter() {
+                let (dp, dr) = c.fk(&s.q, &mut ws).distance(&target);
+                assert!(dp < 1e-9 && dr < 1e-10, "{name} {dp} {dr}");
+            }
+            if sols
+                .iter()
+                .any(|s| s.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)))
+            {
+                checked += 1;
+            }
+        }
+        assert!(checked > 300, "{name}: {checked}");
+    }
+}

@@ -396,17 +396,16 @@ fn bad_targets_are_errors_not_panics_or_nan() {
 
 #[test]
 fn a_calibrated_ur_near_its_wrist_singularity_finds_the_joints_that_made_the_target() {
-    // sin θ4 → 0: only θ3 + θ5 is well defined on the projection; the split seeds find q.
+    // sin θ4 → 0 (down to 0.002, as the KR6's test of θ5 goes down to 0.001): only
+    // Σ + ε·θ5 is well defined on the projection; the seeds split over Σ find q.
     let chain = calibrated_ur();
     let mut ws = Workspace::new();
     let mut rng = common::rng(26);
-    for k in 0..60 {
+    for k in 0..120 {
         let mut q = common::random_q(&chain, &mut rng, 0.0);
-        q[4] = [1e-3, -2e-3, 5e-3, PI + 3e-3][k % 4] - chain.links[4].offset;
+        q[4] = [2e-3, -4e-3, 0.01, -0.03, PI + 5e-3, PI - 0.02][k % 6] - chain.links[4].offset;
         let target = chain.fk(&q, &mut ws);
-        let Ok(sols) = chain.ik(&target) else {
-            continue;
-        };
+        let sols = chain.ik(&target).unwrap_or_else(|e| panic!("{q:?}: {e}"));
         for s in sols.iter() {
             let (dp, dr) = chain.fk(&s.q, &mut ws).distance(&target);
             assert!(dp < 1e-9 && dr < 1e-10, "{dp} {dr}");

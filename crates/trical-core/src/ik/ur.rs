@@ -43,16 +43,20 @@
 //! - wrist *noflip*: `s5·sin θ4 ≥ 0`, the tool axis z6 on the +x side of frame 4 (UR's
 //!   "wrist up/down").
 
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::{
-    Config, Elbow, IkSolution, IkSolutions, SEED_SPLIT, Shoulder, Wrist, near, tol, wrap_pi,
+    Config, Elbow, IkSolution, IkSolutions, SEED_SPLIT, Shoulder, WRIST_SEED_ZONE, Wrist, near,
+    tol, wrap_pi,
 };
 use crate::chain::{Chain, Link};
 use crate::error::{CoreError, Result};
 use crate::frame::Frame;
+
+/// How many values of Σ the seeds of a calibrated UR try near the wrist singularity.
+pub(super) const SIGMA_STEPS: usize = 8;
 
 /// The checked, precomputed geometry of a UR-family chain.
 #[derive(Debug, Clone, Copy)]
@@ -72,6 +76,9 @@ pub(super) struct UrGeometry {
     s4: f64,
     s5: f64,
     d5: f64,
+    /// +1 when axis 0 points along +z of the base frame F0 (z0 · z1 ≥ 0), else −1: the
+    /// elbow flag's "up".
+    up: f64,
 }
 
 /// Whether `a` is 0° or 180° (then its cosine), else `None`.
@@ -118,7 +125,16 @@ impl UrGeometry {
             s4,
             s5,
             d5: l[5].d,
+            up: s0,
         })
+    }
+
+    /// The geometry with "up" (the elbow flag's) taken from the original first link when
+    /// the solver works on the chain with link 0's constant part in the base: the sign of
+    /// z1 · z0, `r_ab[(2, 2)]` of link 0.
+    pub(super) fn with_first_link(mut self, l0: &Link) -> UrGeometry {
+        self.up = if l0.r_ab[(2, 2)] >= 0.0 { 1.0 } else { -1.0 };
+        self
     }
 
     /// P with Rx(α0) and Tx(a0) undone.
@@ -132,7 +148,7 @@ impl UrGeometry {
             Shoulder::Front => 1.0,
             Shoulder::Back => -1.0,
         };
-        if self.s0 * self.s1 * (-self.a2 * self.a3 * sin_gamma) * side >= 0.0 {
+        if self.up * self.s0 * self.s1 * (-self.a2 * self.a3 * sin_gamma) * side >= 0.0 {
             Elbow::Up
         } else {
             Elbow::Down
@@ -146,13 +162,6 @@ impl UrGeometry {
         } else {
             Wrist::Flip
         }
-    }
-
-    /// The sign with which θ5 must move against θ3 to keep the tool still at the wrist
-    /// singularity (both then turn about n): see the module docs, step 2.
-    pub(super) fn wrist_split_sign(&self, th4: f64) -> f64 {
-        let s = self.s4 * self.s5 * th4.cos();
-        if s >= 0.0 { 1.0 } else { -1.0 }
     }
 }
 
@@ -192,13 +201,18 @@ struct Branch {
 }
 
 /// All solutions (θ − offset wrapped to (−π, π], before the limit check) of the flange
-/// pose `t06` in F0. `seeding`: as [`Chain::ik_analytic_raw`](super) — clamp a slightly
-/// out-of-reach elbow and split singular branches instead of failing.
+/// pose `t06` in F0. `seeding`: as for the spherical wrist — clamp a slightly out-of-reach
+/// elbow or lateral offset, and split singular branches instead of failing. Near the
+/// wrist singularity (|sin θ4| < `WRIST_SEED_ZONE`) only Σ + ε·θ5 is defined (ε = M₂₂ = ±1
+/// there) and the Σ found is noise: seed step `step` (0..[`SIGMA_STEPS`]) puts Σ at
+/// `step · 360° / SIGMA_STEPS` from it in those branches, and returns the regular
+/// branches at step 0 only.
 pub(super) fn solve(
     chain: &Chain,
     g: &UrGeometry,
     t06: &Frame,
     seeding: bool,
+    step: usize,
 ) -> Result<IkSolutions> {
     let z6 = t06.r.column(2).into_owned();
     let p = t06.p - z6 * g.d5;
@@ -237,7 +251,7 @@ pub(super) fn solve(
             m: fg.r.transpose() * t06.r,
             p: [pg[0], pg[1]],
         };
-        if let Err(e) = wrists(chain, g, &b, seeding, &mut out) {
+        if let Err(e) = wrists(chain, g, &b, (seeding, step), &mut out) {
             first_err.get_or_insert(e);
         }
     }
@@ -254,7 +268,7 @@ fn wrists(
     chain: &Chain,
     g: &UrGeometry,
     b: &Branch,
-    seeding: bool,
+    (seeding, step): (bool, usize),
     out: &mut IkSolutions,
 ) -> Result<()> {
     let m = &b.m;
@@ -277,7 +291,18 @@ fn wrists(
         let sigma = g.c23 * g.s4 * sg;
         let th5 = (-sigma * m[(2, 1)]).atan2(sigma * m[(2, 0)]);
         let sum = (g.s5 * sg * m[(1, 2)]).atan2(g.s5 * sg * m[(0, 2)]);
-        if let Err(e) = arm(chain, g, b, [th4, th5, sum], wrist, seeding, out) {
+        let near_singular = seeding && th4.sin().abs() < WRIST_SEED_ZONE;
+        if !near_singular && step != 0 {
+            continue;
+        }
+        let shift = if near_singular {
+            step as f64 * TAU / SIGMA_STEPS as f64
+        } else {
+            0.0
+        };
+        let eps = if m[(2, 2)] >= 0.0 { 1.0 } else { -1.0 };
+        let w = [th4, th5 - eps * shift, sum + shift];
+        if let Err(e) = arm(chain, g, b, w, wrist, seeding, out) {
             first_err.get_or_insert(e);
         }
     }
