@@ -3,12 +3,16 @@
 //! Two analytic families ([`Family`]) are solved in closed form, every configuration (up
 //! to 8: shoulder front/back × elbow up/down × wrist flip/no-flip) inside the limits:
 //!
-//! - **spherical wrist** (KUKA, ABB, Fanuc; thesis §3.4): an offset shoulder (α0 ∈ {0°,
-//!   180°}, α1 = ±90°), parallel axes 2 and 3 (α2 ∈ {0°, 180°}, β = 0), an elbow offset (a3) and a
-//!   spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0), for any link lengths, lateral
-//!   offsets d2 + d3, base and tool;
-//! - **UR** (Universal Robots and alike, [`ur`]): axes 2, 3 and 4 parallel, a
-//!   non-spherical wrist with offsets d4, d5, d6, any lengths, signs and offsets.
+//! - **spherical wrist** (KUKA, ABB, Fanuc; thesis §3.4, `ik/spherical.rs`): an offset
+//!   shoulder (α1 = ±90°), parallel axes 2 and 3 (α2 ∈ {0°, 180°}), an elbow offset (a3)
+//!   and a spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0), β = 0, for any link
+//!   lengths, lateral offsets d2 + d3, base and tool;
+//! - **UR** (Universal Robots and alike, [`ur`]): α1 = ±90°, axes 2, 3 and 4 parallel, α4,
+//!   α5 = ±90°, a5 = 0, β = 0: a non-spherical wrist with offsets d4, d5, d6, any lengths,
+//!   signs and offsets.
+//!
+//! Link 0's constant part `Rx(α0) Tx(a0) Ry(β0)` precedes joint 1 and is moved into the
+//! base before the family is checked, so any α0, a0, β0 is allowed.
 //!
 //! A calibrated model (non-zero β, perturbed α, the wrist offsets, compliance) whose
 //! projection ([`Chain::analytic_projection`]) is a family member no farther than

@@ -3,7 +3,8 @@
 //! arms", 2013), written for Modified DH with any signs, offsets and frame choices.
 //!
 //! **Family** (0-based joints j = 0..5, link j = `Rx(αj) Tx(aj) Rz(θj) Tz(dj)`, β = 0):
-//! α0 ∈ {0°, 180°}, α1 = ±90°, α2, α3 ∈ {0°, 180°} (axes 1, 2, 3 parallel), α4, α5 = ±90°,
+//! α0 ∈ {0°, 180°} (any link 0 once its constant part is in the base, see [`super`]),
+//! α1 = ±90°, α2, α3 ∈ {0°, 180°} (axes 1, 2, 3 parallel), α4, α5 = ±90°,
 //! a5 = 0, a2 ≠ 0, a3 ≠ 0; a0, a1, a4 and every d free. Write s_j = sin αj for the
 //! right angles and c_j = cos αj for the parallel ones.
 //!
@@ -39,7 +40,8 @@
 //!   side of axis 0 (UR's "shoulder left/right").
 //! - elbow *up*: the elbow (axis 2) on the +z0 side of the line from axis 1 to axis 3,
 //!   with the arm reaching out on its shoulder's side: `s0·s1·(−a2·a3·sin γ)·(±1 for
-//!   front/back) ≥ 0`.
+//!   front/back) ≥ 0` (z0 of the model's base frame; with link 0 moved into the base,
+//!   the sign of z0·z1 stands for s0).
 //! - wrist *noflip*: `s5·sin θ4 ≥ 0`, the tool axis z6 on the +x side of frame 4 (UR's
 //!   "wrist up/down").
 
