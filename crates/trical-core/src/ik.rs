@@ -43,6 +43,8 @@ use spherical::{Geometry, spherical_configuration};
 use ur::UrGeometry;
 
 /// Shoulder configuration: the wrist centre in front of axis 1 or behind it (overhead).
+/// For a UR arm the wrist point is the origin of frame 5 and front/back are UR's shoulder
+/// left/right ([`ur`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Shoulder {
     /// Wrist centre on the side of axis 1 the arm points to (x of frame 1 ≥ 0).
@@ -54,7 +56,8 @@ pub enum Shoulder {
 /// Elbow configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Elbow {
-    /// The branch of the home pose (0, −90°, 90°, 0, 0, 0) of the KR AGILUS.
+    /// The branch of the home pose (0, −90°, 90°, 0, 0, 0) of the KR AGILUS; for a UR arm,
+    /// the elbow above the line from shoulder to wrist ([`ur`]).
     Up,
     /// The other branch.
     Down,
@@ -63,7 +66,8 @@ pub enum Elbow {
 /// Wrist configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Wrist {
-    /// sin θ5 > 0 (A5 > 0 for the KR6).
+    /// sin θ5 > 0 (A5 > 0 for the KR6); for a UR arm, the tool axis on the +x side of
+    /// frame 4 ([`ur`]).
     NoFlip,
     /// sin θ5 < 0.
     Flip,
