@@ -354,8 +354,9 @@ fn a_chain_in_no_family_is_solved_by_multi_start_newton() {
             found += 1;
         }
     }
-    // The seeds reach the joints that made the target in nearly every case.
-    assert!(found >= n * 9 / 10, "{found} of {n}");
+    // The seeds reach the joints that made the target in nearly every case (200 of 200
+    // when this was written).
+    assert!(found >= n * 19 / 20, "{found} of {n}");
 }
 
 #[test]
