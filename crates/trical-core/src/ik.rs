@@ -1,30 +1,50 @@
-//! Inverse kinematics: analytic for the KR AGILUS family, numerical for calibrated models.
+//! Inverse kinematics, chosen by the model's geometry (never its name).
 //!
-//! The analytic solver covers the family of thesis §3.4 — an offset shoulder (α0 ∈ {0°,
-//! 180°}, α1 = ±90°), parallel axes 2 and 3 (α2 = 0, β = 0), an elbow offset (a3) and a
-//! spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0) — for any link lengths, lateral
-//! offsets d2 + d3, base and tool. It returns every configuration (up to 8: shoulder
-//! front/back × elbow up/down × wrist flip/no-flip) inside the joint limits.
+//! Two analytic families ([`Family`]) are solved in closed form, every configuration (up
+//! to 8: shoulder front/back × elbow up/down × wrist flip/no-flip) inside the limits:
 //!
-//! A calibrated model (non-zero β, perturbed α, a4, a5, compliance) is solved by damped
-//! Newton on the full model, seeded from the analytic solutions of its nearest family
-//! member ([`Chain::analytic_projection`]).
+//! - **spherical wrist** (KUKA, ABB, Fanuc; thesis §3.4, `ik/spherical.rs`): an offset
+//!   shoulder (α1 = ±90°), parallel axes 2 and 3 (α2 ∈ {0°, 180°}), an elbow offset (a3)
+//!   and a spherical wrist (α3, α4, α5 = ±90°, a4 = a5 = d5 = 0), β = 0, for any link
+//!   lengths, lateral offsets d2 + d3, base and tool;
+//! - **UR** (Universal Robots and alike, [`ur`]): α1 = ±90°, axes 2, 3 and 4 parallel, α4,
+//!   α5 = ±90°, a5 = 0, β = 0: a non-spherical wrist with offsets d4, d5, d6, any lengths,
+//!   signs and offsets.
 //!
-//! Joints with a range beyond ±180° (A4, A6 of the KR6) have turn-equivalent solutions;
-//! one per configuration is returned: the one in (−180°, 180°] if it is inside the
-//! limits, otherwise the first of q ± 360° that is. [`nearest_turn`] moves a solution to
-//! the equivalent nearest a given joint vector.
+//! Link 0's constant part `Rx(α0) Tx(a0) Ry(β0)` precedes joint 1 and is moved into the
+//! base before the family is checked, so any α0, a0, β0 is allowed.
+//!
+//! A calibrated model (non-zero β, perturbed α, the wrist offsets, compliance) whose
+//! projection ([`Chain::analytic_projection`]) is a family member no farther than
+//! [`NEAR_FAMILY_RAD`] / [`NEAR_FAMILY_MM`] is solved by damped Newton on the full model,
+//! seeded from the analytic solutions of the projection; its flags are the projection's.
+//! Any other chain is solved by multi-start Newton ([`numeric`]), and has no
+//! configuration flags ([`Chain::configuration`] is `NotAnalytic` there,
+//! [`IkSolution::has_config`] false).
+//!
+//! Joints with a range beyond ±180° (A4, A6 of the KR6; every UR joint) have
+//! turn-equivalent solutions; one per configuration is returned: the one in (−180°,
+//! 180°] if it is inside the limits, otherwise the first of q ± 360° that is.
+//! [`nearest_turn`] moves a solution to the equivalent nearest a given joint vector.
+
+pub mod numeric;
+mod spherical;
+pub mod ur;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::Vector3;
 
-use crate::chain::{Chain, Joints, Link, Workspace};
+use crate::chain::{Chain, Joints, Link};
 use crate::error::{CoreError, Result};
-use crate::frame::{Frame, rotation_log};
+use crate::frame::Frame;
 use crate::jacobian::JacobianWorkspace;
+use spherical::{Geometry, spherical_configuration};
+use ur::UrGeometry;
 
 /// Shoulder configuration: the wrist centre in front of axis 1 or behind it (overhead).
+/// For a UR arm the wrist point is the origin of frame 5 and front/back are UR's shoulder
+/// left/right ([`ur`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Shoulder {
     /// Wrist centre on the side of axis 1 the arm points to (x of frame 1 ≥ 0).
@@ -36,7 +56,8 @@ pub enum Shoulder {
 /// Elbow configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Elbow {
-    /// The branch of the home pose (0, −90°, 90°, 0, 0, 0) of the KR AGILUS.
+    /// The branch of the home pose (0, −90°, 90°, 0, 0, 0) of the KR AGILUS; for a UR arm,
+    /// the elbow above the line from shoulder to wrist ([`ur`]).
     Up,
     /// The other branch.
     Down,
@@ -45,7 +66,8 @@ pub enum Elbow {
 /// Wrist configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Wrist {
-    /// sin θ5 > 0 (A5 > 0 for the KR6).
+    /// sin θ5 > 0 (A5 > 0 for the KR6); for a UR arm, the tool axis on the +x side of
+    /// frame 4 ([`ur`]).
     NoFlip,
     /// sin θ5 < 0.
     Flip,
@@ -85,8 +107,11 @@ impl std::fmt::Display for Config {
 pub struct IkSolution {
     /// Joint values, rad, inside the limits.
     pub q: Joints,
-    /// Configuration flags.
+    /// Configuration flags (meaningful only when `has_config`).
     pub config: Config,
+    /// Whether `config` means something: false for a chain in no analytic family (solved
+    /// by multi-start Newton), whose solutions have no defined configuration.
+    pub has_config: bool,
 }
 
 /// Most solutions a target can have here: 8 configurations for the analytic family; a
@@ -109,6 +134,7 @@ impl IkSolutions {
                 elbow: Elbow::Up,
                 wrist: Wrist::NoFlip,
             },
+            has_config: true,
         };
         Self {
             sols: [empty; MAX_SOLUTIONS],
@@ -167,108 +193,8 @@ mod tol {
     pub const NUM_ROT_RAD: f64 = 1e-13;
 }
 
-/// The analytic geometry of a family member, checked and precomputed.
-#[derive(Debug, Clone, Copy)]
-struct Geometry {
-    s0: f64, // cos α0 = ±1 (α0 ∈ {0, π})
-    a0: f64,
-    d1: f64,
-    s1: f64, // sin α1 = ±1
-    a1: f64,
-    lat: f64, // d2 + d3
-    a2: f64,
-    b: [f64; 2], // wrist centre in frame 3, in the plane of axes 2–3: (a3, −sin α3·d4)
-    psi: f64,
-    len_b: f64,
-    s3: f64,
-    s4: f64,
-    s5: f64,
-    d6: f64,
-}
-
 fn near(x: f64, v: f64, tol: f64) -> bool {
     (x - v).abs() <= tol
-}
-
-impl Geometry {
-    fn of(links: &[Link; 6]) -> Result<Geometry> {
-        let bad = |reason: String| Err(CoreError::NotAnalytic { reason });
-        let l = links;
-        for (i, li) in l.iter().enumerate() {
-            if li.beta.abs() > tol::FAMILY_ANGLE {
-                return bad(format!("beta{i} is not 0"));
-            }
-        }
-        let right = |a: f64| near(a.abs(), FRAC_PI_2, tol::FAMILY_ANGLE);
-        let c0 = l[0].alpha.cos();
-        if !(near(l[0].alpha, 0.0, tol::FAMILY_ANGLE)
-            || near(l[0].alpha.abs(), PI, tol::FAMILY_ANGLE))
-        {
-            return bad("alpha0 must be 0 or 180 degrees".into());
-        }
-        if !right(l[1].alpha) {
-            return bad("alpha1 must be ±90 degrees".into());
-        }
-        if !near(l[2].alpha, 0.0, tol::FAMILY_ANGLE) {
-            return bad("alpha2 must be 0 (axes 2 and 3 parallel)".into());
-        }
-        for k in 3..6 {
-            if !right(l[k].alpha) {
-                return bad(format!("alpha{k} must be ±90 degrees (spherical wrist)"));
-            }
-        }
-        for (name, v) in [("a4", l[4].a), ("a5", l[5].a), ("d5", l[4].d)] {
-            if v.abs() > tol::FAMILY_LENGTH {
-                return bad(format!("{name} must be 0 (spherical wrist)"));
-            }
-        }
-        if l[2].a.abs() < 1e-9 {
-            return bad("a2 (upper arm) must not be 0".into());
-        }
-        let s3 = l[3].alpha.signum();
-        let b = [l[3].a, -s3 * l[3].d];
-        let len_b = b[0].hypot(b[1]);
-        if len_b < 1e-9 {
-            return bad("the forearm (a3, d4) has zero length".into());
-        }
-        Ok(Geometry {
-            s0: c0.signum(),
-            a0: l[0].a,
-            d1: l[0].d,
-            s1: l[1].alpha.signum(),
-            a1: l[1].a,
-            lat: l[1].d + l[2].d,
-            a2: l[2].a,
-            b,
-            psi: b[1].atan2(b[0]),
-            len_b,
-            s3,
-            s4: l[4].alpha.signum(),
-            s5: l[5].alpha.signum(),
-            d6: l[5].d,
-        })
-    }
-
-    /// `u`: the wrist centre in frame 0, with Rx(α0) and Tx(a0) undone.
-    fn u_of(&self, wc: &Vector3<f64>) -> Vector3<f64> {
-        // Rx(α0)ᵀ with α0 ∈ {0, π} is diag(1, s0, s0).
-        Vector3::new(wc[0] - self.a0, self.s0 * wc[1], self.s0 * wc[2])
-    }
-
-    /// The wrist centre in the plane of axes 2–3 (frame "2 before Rz(θ2)"), given θ1.
-    fn planar(&self, u: &Vector3<f64>, th1: f64) -> [f64; 2] {
-        let (s, c) = th1.sin_cos();
-        // w1 = Rz(−θ1) u − d1 ẑ ; g = Rx(α1)ᵀ w1 − a1 x̂ with α1 = ±90°.
-        let w1 = Vector3::new(c * u[0] + s * u[1], -s * u[0] + c * u[1], u[2] - self.d1);
-        [w1[0] - self.a1, self.s1 * w1[2]]
-    }
-}
-
-/// One arm branch of the analytic IK: θ1..θ3 and their flags, before the wrist.
-struct Arm {
-    th: [f64; 3],
-    shoulder: Shoulder,
-    elbow: Elbow,
 }
 
 /// Shift a joint value by turns into its limits, preferring (−π, π].
@@ -305,17 +231,92 @@ pub fn nearest_turn(chain: &Chain, q: &Joints, reference: &Joints) -> Joints {
     out
 }
 
+/// The analytic families, detected from the links (α, β and the lengths that must be 0).
+#[derive(Debug, Clone, Copy)]
+pub enum Family {
+    /// Offset shoulder, parallel axes 2–3, spherical wrist (KUKA, ABB, Fanuc).
+    SphericalWrist,
+    /// Parallel axes 2, 3 and 4, non-spherical wrist (Universal Robots).
+    Ur,
+}
+
+/// A family member's precomputed geometry.
+#[derive(Debug, Clone, Copy)]
+enum Solver {
+    Spherical(Geometry),
+    Ur(UrGeometry),
+}
+
+impl Solver {
+    fn of(links: &[Link; 6]) -> Result<Solver> {
+        match (Geometry::of(links), UrGeometry::of(links)) {
+            (Ok(g), _) => Ok(Solver::Spherical(g)),
+            (_, Ok(g)) => Ok(Solver::Ur(g)),
+            (Err(a), Err(b)) => Err(CoreError::NotAnalytic {
+                reason: format!("not a spherical-wrist arm ({a}) nor a UR-type arm ({b})"),
+            }),
+        }
+    }
+}
+
+/// Largest |α − nearest multiple of 90°| and |β| (rad) of a model still solved from its
+/// analytic projection (a calibrated model); beyond, multi-start Newton.
+pub const NEAR_FAMILY_RAD: f64 = 0.05;
+/// Largest length (mm) the projection sets to 0 (a4, a5, d5 of a spherical wrist; a5 of a
+/// UR) of a model still solved from its analytic projection.
+pub const NEAR_FAMILY_MM: f64 = 10.0;
+
+fn snap_quarter(a: f64) -> f64 {
+    (a / FRAC_PI_2).round() * FRAC_PI_2
+}
+
 impl Chain {
-    /// The nearest member of the analytic family: α snapped to the nearest multiple of
-    /// 90°, β, a4, a5, d5 and compliances set to 0. Its IK seeds the numerical solver.
+    /// The analytic family of this chain's geometry, if it is an exact member.
+    pub fn family(&self) -> Option<Family> {
+        match Solver::of(&self.first_link_in_base().links).ok()? {
+            Solver::Spherical(_) => Some(Family::SphericalWrist),
+            Solver::Ur(_) => Some(Family::Ur),
+        }
+    }
+
+    /// The chain with the constant part of link 0, `Rx(α0) Tx(a0) Ry(β0)`, moved into the
+    /// base frame (the same FK): what precedes joint 1 never constrains the IK, so the
+    /// families are checked and solved on this form, and any α0, a0, β0 is allowed.
+    fn first_link_in_base(&self) -> Chain {
+        let mut out = *self;
+        let l = self.links[0];
+        out.base = self.base * Frame::new(l.r_ab, Vector3::new(l.a, 0.0, 0.0));
+        let mut n = Link::new(0.0, 0.0, 0.0, l.d);
+        n.offset = l.offset;
+        n.compliance = l.compliance;
+        n.mass = l.mass;
+        n.com = l.com;
+        out.links[0] = n;
+        out
+    }
+
+    /// The nearest member of an analytic family: α of links 1–5 snapped to the nearest
+    /// multiple of 90°, β of links 1–5 and compliances set to 0, and the lengths the
+    /// family needs at 0 (a4, a5, d5 of a spherical wrist when α3 snaps to ±90°; a5 of a
+    /// UR arm, α3 ∈ {0°, 180°}); link 0 as it is (its constant part is the base's). Its IK
+    /// seeds the numerical solver. (When the snapped α fit no family, the result is in
+    /// none and [`Chain::ik`] uses multi-start Newton.)
     pub fn analytic_projection(&self) -> Chain {
         let mut out = *self;
-        let quarter = FRAC_PI_2;
+        let ur = snap_quarter(self.links[3].alpha).cos().abs() > 0.5;
         for (i, l) in self.links.iter().enumerate() {
-            let alpha = (l.alpha / quarter).round() * quarter;
-            let (a, d) = match i {
-                4 => (0.0, 0.0),
-                5 => (0.0, l.d),
+            if i == 0 {
+                let mut nl = Link::new(l.alpha, l.a, l.beta, l.d);
+                nl.offset = l.offset;
+                nl.mass = l.mass;
+                nl.com = l.com;
+                out.links[0] = nl;
+                continue;
+            }
+            let alpha = snap_quarter(l.alpha);
+            let (a, d) = match (i, ur) {
+                (4, false) => (0.0, 0.0),
+                (5, _) => (0.0, l.d),
                 _ => (l.a, l.d),
             };
             let mut nl = Link::new(alpha, a, 0.0, d);
@@ -328,37 +329,49 @@ impl Chain {
         out
     }
 
+    /// The projection's solver, if the projection is a family member within
+    /// [`NEAR_FAMILY_RAD`] / [`NEAR_FAMILY_MM`] of this chain.
+    fn near_solver(&self) -> Result<(Chain, Solver)> {
+        let proj = self.analytic_projection().first_link_in_base();
+        let solver = Solver::of(&proj.links)?;
+        let mut angle: f64 = 0.0;
+        let mut length: f64 = 0.0;
+        for (l, p) in self.links.iter().zip(&proj.links).skip(1) {
+            angle = angle.max((l.alpha - p.alpha).abs()).max(l.beta.abs());
+            length = length.max((l.a - p.a).abs()).max((l.d - p.d).abs());
+        }
+        if angle > NEAR_FAMILY_RAD || length > NEAR_FAMILY_MM {
+            return Err(CoreError::NotAnalytic {
+                reason: format!(
+                    "the model is {:.3} degrees and {length:.3} mm from the nearest analytic \
+                     arm: no configuration flags (inverse kinematics is numerical)",
+                    angle.to_degrees()
+                ),
+            });
+        }
+        Ok((proj, solver))
+    }
+
     /// Whether the analytic solver is exact for this chain (family member, no compliance).
     pub fn is_analytic(&self) -> bool {
-        !self.has_compliance && Geometry::of(&self.links).is_ok()
+        !self.has_compliance && Solver::of(&self.first_link_in_base().links).is_ok()
     }
 
     /// The configuration flags of `q` (from the analytic projection's geometry).
+    ///
+    /// Errors: [`CoreError::NotAnalytic`] for a chain not near any analytic family (its
+    /// solutions have no flags).
     pub fn configuration(&self, q: &Joints) -> Result<Config> {
-        let proj = self.analytic_projection();
-        let g = Geometry::of(&proj.links)?;
+        let (proj, solver) = self.near_solver()?;
         let th: [f64; 6] = std::array::from_fn(|i| q[i] + proj.links[i].offset);
-        let mut f = Frame::IDENTITY;
-        for i in 0..4 {
-            f = f * proj.links[i].transform(th[i]);
+        match solver {
+            Solver::Spherical(g) => Ok(spherical_configuration(&proj, &g, &th)),
+            Solver::Ur(g) => Ok(ur::configuration(
+                &proj,
+                &g.with_first_link(&self.links[0]),
+                &th,
+            )),
         }
-        let u = g.u_of(&f.p);
-        let (s, c) = th[0].sin_cos();
-        let front = c * u[0] + s * u[1] >= 0.0;
-        let elbow_sin = (th[2] + g.psi).sin();
-        Ok(Config {
-            shoulder: if front {
-                Shoulder::Front
-            } else {
-                Shoulder::Back
-            },
-            elbow: elbow_of_sign(elbow_sin, &g),
-            wrist: if th[4].sin() >= 0.0 {
-                Wrist::NoFlip
-            } else {
-                Wrist::Flip
-            },
-        })
     }
 
     /// Analytic IK of a TCP pose in the world frame: every configuration inside the limits.
@@ -377,10 +390,7 @@ impl Chain {
         let mut out = IkSolutions::new();
         for s in raw.iter() {
             if let Some(q) = fit_limits(&s.q, &self.limits) {
-                out.push(IkSolution {
-                    q,
-                    config: s.config,
-                });
+                out.push(IkSolution { q, ..*s });
             }
         }
         if out.is_empty() {
@@ -396,135 +406,18 @@ impl Chain {
     /// reach is clamped to the boundary, and singular branches give a representative seed
     /// instead of an error.
     fn ik_analytic_raw(&self, target: &Frame, seeding: bool) -> Result<IkSolutions> {
-        let g = Geometry::of(&self.links)?;
-        let t06 = self.base.inverse() * *target * self.tool.inverse();
-        let z6 = t06.r.column(2).into_owned();
-        let wc = t06.p - z6 * g.d6;
-        let u = g.u_of(&wc);
-        let r = u[0].hypot(u[1]);
-        let k = g.lat / g.s1;
-        if r < tol::SHOULDER_MM && !seeding {
-            return Err(CoreError::Singular { kind: "shoulder" });
+        let c = self.first_link_in_base();
+        let t06 = c.base.inverse() * *target * c.tool.inverse();
+        match Solver::of(&c.links)? {
+            Solver::Spherical(g) => c.ik_spherical_raw(&g, &t06, seeding),
+            Solver::Ur(g) => ur::solve(&c, &g.with_first_link(&self.links[0]), &t06, seeding, 0),
         }
-        if k.abs() > r {
-            return Err(CoreError::Unreachable {
-                reason: format!(
-                    "wrist centre {:.3} mm from axis 1, inside the lateral offset {:.3} mm",
-                    r,
-                    k.abs()
-                ),
-            });
-        }
-        let phi = u[1].atan2(u[0]);
-        let asn = (k / r.max(k.abs())).clamp(-1.0, 1.0).asin();
-        let mut out = IkSolutions::new();
-        let mut first_err = None;
-        for (shoulder, th1) in [
-            (Shoulder::Front, phi + asn),
-            (Shoulder::Back, phi + PI - asn),
-        ] {
-            let p = g.planar(&u, th1);
-            let rr = p[0] * p[0] + p[1] * p[1];
-            let mut dd = (rr - g.a2 * g.a2 - g.len_b * g.len_b) / (2.0 * g.a2 * g.len_b);
-            if seeding && dd.abs() <= 1.05 {
-                dd = dd.clamp(-1.0, 1.0);
-            }
-            if dd.abs() > 1.0 {
-                first_err.get_or_insert(CoreError::Unreachable {
-                    reason: format!(
-                        "wrist centre {:.3} mm from axis 2, outside the arm's range",
-                        rr.sqrt()
-                    ),
-                });
-                continue;
-            }
-            if dd.abs() > 1.0 - tol::ELBOW && !seeding {
-                first_err.get_or_insert(CoreError::Singular { kind: "elbow" });
-                continue;
-            }
-            // Seeds on either side of a stretched elbow start apart, so that Newton finds
-            // both branches of the calibrated arm.
-            let acs = if seeding {
-                dd.acos().max(SEED_SPLIT)
-            } else {
-                dd.acos()
-            };
-            for sign in [1.0, -1.0] {
-                let th3 = -g.psi + sign * acs;
-                let (s3, c3) = th3.sin_cos();
-                let qx = g.a2 + c3 * g.b[0] - s3 * g.b[1];
-                let qy = s3 * g.b[0] + c3 * g.b[1];
-                let th2 = p[1].atan2(p[0]) - qy.atan2(qx);
-                let arm = Arm {
-                    th: [th1, th2, th3],
-                    shoulder,
-                    elbow: elbow_of_sign(sign, &g),
-                };
-                if let Err(e) = self.wrist_solutions(&g, &t06, &arm, seeding, &mut out) {
-                    first_err.get_or_insert(e);
-                }
-            }
-        }
-        if out.is_empty() {
-            return Err(first_err.unwrap_or(CoreError::Unreachable {
-                reason: "no branch has a solution".into(),
-            }));
-        }
-        Ok(out)
     }
 
-    /// The wrist step of the analytic IK: both wrist solutions (flip / no flip) of an arm
-    /// branch, pushed to `out`. `Singular` (wrist) when axes 4 and 6 align, unless
-    /// seeding (then a representative split seed).
-    fn wrist_solutions(
-        &self,
-        g: &Geometry,
-        t06: &Frame,
-        arm: &Arm,
-        seeding: bool,
-        out: &mut IkSolutions,
-    ) -> Result<()> {
-        let [th1, th2, th3] = arm.th;
-        // Orientation of frame 3, then the wrist.
-        let r03 = self.links[0].transform(th1).r
-            * self.links[1].transform(th2).r
-            * self.links[2].transform(th3).r;
-        // M = Rx(α3)ᵀ R03ᵀ R06 = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6).
-        let m = self.links[3].r_ab.transpose() * r03.transpose() * t06.r;
-        let (mx, my, mz) = (m[(0, 2)], m[(1, 2)], m[(2, 2)]);
-        let s5abs = mx.hypot(my);
-        if s5abs < tol::WRIST && !seeding {
-            return Err(CoreError::Singular { kind: "wrist" });
-        }
-        let c5 = -g.s4 * g.s5 * mz;
-        for (wrist, sg) in [(Wrist::NoFlip, 1.0), (Wrist::Flip, -1.0)] {
-            let mut th5 = (sg * s5abs).atan2(c5);
-            if seeding && th5.sin().abs() < SEED_SPLIT {
-                th5 = if c5 >= 0.0 {
-                    sg * SEED_SPLIT
-                } else {
-                    sg * (PI - SEED_SPLIT)
-                };
-            }
-            let th4 = (g.s5 * sg * my).atan2(g.s5 * sg * mx);
-            let th6 = (-g.s4 * sg * m[(2, 1)]).atan2(g.s4 * sg * m[(2, 0)]);
-            let th = [th1, th2, th3, th4, th5, th6];
-            let q = std::array::from_fn(|i| wrap_pi(th[i] - self.links[i].offset));
-            out.push(IkSolution {
-                q,
-                config: Config {
-                    shoulder: arm.shoulder,
-                    elbow: arm.elbow,
-                    wrist,
-                },
-            });
-        }
-        Ok(())
-    }
-
-    /// IK of a TCP pose in the world frame for any model: analytic where it is exact,
-    /// otherwise damped Newton on the full model from every analytic seed of the
-    /// projection. Solutions are inside the limits: one per configuration, and near the
+    /// IK of a TCP pose in the world frame for any model: analytic where it is exact;
+    /// for a model near a family member (calibrated), damped Newton on the full model
+    /// from every analytic seed of the projection; otherwise multi-start Newton
+    /// ([`numeric`]). Solutions are inside the limits: one per configuration, and near the
     /// wrist singularity of a calibrated model every distinct one found (up to
     /// [`MAX_SOLUTIONS`]).
     pub fn ik(&self, target: &Frame) -> Result<IkSolutions> {
@@ -532,147 +425,111 @@ impl Chain {
         if self.is_analytic() {
             return self.ik_analytic(target);
         }
-        let proj = self.analytic_projection();
-        let seeds = proj.ik_analytic_raw(target, true)?;
-        let mut jw = JacobianWorkspace::new();
-        let mut out = IkSolutions::new();
-        let mut last_err = None;
-        for s in seeds.iter() {
-            // Near the wrist singularity only θ4 + θ6 is well defined, and a calibrated
-            // (not quite spherical) wrist has several solutions there: seed the split at
-            // several angles so that Newton finds each.
-            let near_wrist = (s.q[4] + self.links[4].offset).sin().abs() < WRIST_SEED_ZONE;
-            let splits = if near_wrist { WRIST_SPLITS } else { 1 };
-            for k in 0..splits {
-                let shift = TAU * k as f64 / splits as f64;
-                let mut seed = s.q;
-                seed[3] += shift;
-                seed[5] -= shift * (self.links[4].alpha.signum() * self.links[5].alpha.signum());
-                match self.ik_numeric(target, &seed, &mut jw) {
-                    Ok(q) => match fit_limits(&q, &self.limits) {
-                        Some(q) => {
-                            // Newton may slide into a neighbouring branch near a boundary:
-                            // the flags are those of where it converged.
-                            let config = self.configuration(&q)?;
-                            let known = out.iter().any(|o| {
-                                o.q.iter().zip(&q).all(|(a, b)| {
-                                    let d = (a - b).rem_euclid(TAU);
-                                    d.min(TAU - d) < 1e-7
-                                })
-                            });
-                            if !known {
-                                out.push(IkSolution { q, config });
-                            }
-                        }
-                        None => {
-                            last_err.get_or_insert(CoreError::OutsideLimits { n: seeds.len() });
-                        }
-                    },
-                    Err(e) => {
-                        last_err.get_or_insert(e);
+        let Ok((proj, solver)) = self.near_solver() else {
+            return self.ik_multi_start(target);
+        };
+        let mut acc = NewtonSeeds {
+            chain: self,
+            target,
+            jw: JacobianWorkspace::new(),
+            out: IkSolutions::new(),
+            last_err: None,
+            n: 0,
+        };
+        match solver {
+            Solver::Spherical(_) => {
+                let seeds = proj.ik_analytic_raw(target, true)?;
+                let counter = -(self.links[4].alpha.signum() * self.links[5].alpha.signum());
+                for s in seeds.iter() {
+                    // Near the wrist singularity only θ4 + θ6 is well defined, and a
+                    // calibrated (not quite spherical) wrist has several solutions there:
+                    // seed the split at several angles so that Newton finds each.
+                    let th4 = s.q[4] + self.links[4].offset;
+                    let near_wrist = th4.sin().abs() < WRIST_SEED_ZONE;
+                    let splits = if near_wrist { WRIST_SPLITS } else { 1 };
+                    for k in 0..splits {
+                        let shift = TAU * k as f64 / splits as f64;
+                        let mut seed = s.q;
+                        seed[3] += shift;
+                        seed[5] += shift * counter;
+                        acc.run(&seed)?;
                     }
                 }
             }
+            Solver::Ur(g) => {
+                // The UR's wrist singularity splits by Σ inside the closed form (the arm
+                // moves with Σ): see `ur::solve`.
+                let c = &proj;
+                let g = g.with_first_link(&self.links[0]);
+                let t06 = c.base.inverse() * *target * c.tool.inverse();
+                let mut first = None;
+                for step in 0..ur::SIGMA_STEPS {
+                    match ur::solve(c, &g, &t06, true, step) {
+                        Ok(seeds) => {
+                            for s in seeds.iter() {
+                                acc.run(&s.q)?;
+                            }
+                        }
+                        Err(e) if step == 0 => first = Some(e),
+                        Err(_) => {}
+                    }
+                }
+                if let (Some(e), 0) = (first, acc.n) {
+                    return Err(e);
+                }
+            }
         }
-        if out.is_empty() {
-            return Err(last_err.unwrap_or(CoreError::OutsideLimits { n: seeds.len() }));
+        if acc.out.is_empty() {
+            return Err(acc
+                .last_err
+                .unwrap_or(CoreError::OutsideLimits { n: acc.n }));
         }
-        Ok(out)
+        Ok(acc.out)
     }
+}
 
-    /// Damped Newton (Levenberg–Marquardt) on the full model, compliance included, from
-    /// `seed` (rad). Converges to 1e-11 mm / 1e-13 rad; fails with `Unreachable` when no
-    /// damped step gets closer (the branch's nearest pose is off the target) and with
-    /// `NoConvergence` when the iterations run out.
-    ///
-    /// The Jacobian is that of the full model ([`Chain::joint_jacobian`], the deflection's
-    /// change with q included), so convergence stays quadratic near singularities.
-    pub fn ik_numeric(
-        &self,
-        target: &Frame,
-        seed: &Joints,
-        jw: &mut JacobianWorkspace,
-    ) -> Result<Joints> {
-        check_frame(target)?;
-        // Weight of rotation errors against position errors: a characteristic length, mm.
-        const L: f64 = 500.0;
-        const MAX_ITER: usize = 100;
-        let residual = |ws: &Workspace| -> (Vector6<f64>, f64, f64) {
-            let dp = target.p - ws.tcp.p;
-            let dr = rotation_log(&(target.r * ws.tcp.r.transpose()));
-            let e = Vector6::new(dp[0], dp[1], dp[2], L * dr[0], L * dr[1], L * dr[2]);
-            (e, dp.norm(), dr.norm())
-        };
-        let mut q = *seed;
-        self.fk(&q, &mut jw.fk);
-        let (mut e, mut ep, mut er) = residual(&jw.fk);
-        let mut lambda = 1e-9;
-        let (mut iterations, mut stalled) = (0, false);
-        for _ in 0..MAX_ITER {
-            if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
-                return Ok(q);
-            }
-            let mut j = self.joint_jacobian(&q, jw);
-            for c in 0..6 {
-                for r in 3..6 {
-                    j[(r, c)] *= L;
+/// Damped Newton from analytic seeds, the distinct solutions inside the limits kept.
+struct NewtonSeeds<'a> {
+    chain: &'a Chain,
+    target: &'a Frame,
+    jw: JacobianWorkspace,
+    out: IkSolutions,
+    last_err: Option<CoreError>,
+    /// Seeds run.
+    n: usize,
+}
+
+impl NewtonSeeds<'_> {
+    /// Newton from `seed`; a new solution inside the limits is kept with the flags of where
+    /// it converged (Newton may slide into a neighbouring branch near a boundary).
+    fn run(&mut self, seed: &Joints) -> Result<()> {
+        self.n += 1;
+        match self.chain.ik_numeric(self.target, seed, &mut self.jw) {
+            Ok(q) => match fit_limits(&q, &self.chain.limits) {
+                Some(q) => {
+                    let config = self.chain.configuration(&q)?;
+                    let known = self
+                        .out
+                        .iter()
+                        .any(|o| o.q.iter().zip(&q).all(|(a, b)| same_mod_turn(*a, *b)));
+                    if !known {
+                        self.out.push(IkSolution {
+                            q,
+                            config,
+                            has_config: true,
+                        });
+                    }
                 }
-            }
-            let jt = j.transpose();
-            let jtj = jt * j;
-            let g = jt * e;
-            let cost = e.norm_squared();
-            let mut improved = false;
-            for _ in 0..12 {
-                let a: Matrix6<f64> = jtj + Matrix6::identity() * (lambda * (1.0 + jtj.trace()));
-                let Some(dq) = a.cholesky().map(|ch| ch.solve(&g)) else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let mut qn = q;
-                for i in 0..6 {
-                    qn[i] += dq[i];
+                None => {
+                    self.last_err
+                        .get_or_insert(CoreError::OutsideLimits { n: self.n });
                 }
-                self.fk(&qn, &mut jw.fk);
-                let (en, epn, ern) = residual(&jw.fk);
-                if en.norm_squared() < cost || (epn < tol::NUM_POS_MM && ern < tol::NUM_ROT_RAD) {
-                    q = qn;
-                    e = en;
-                    ep = epn;
-                    er = ern;
-                    lambda = (lambda * 0.1).max(1e-15);
-                    improved = true;
-                    break;
-                }
-                lambda *= 10.0;
+            },
+            Err(e) => {
+                self.last_err.get_or_insert(e);
             }
-            if !improved {
-                // Restore the workspace to q for the caller, then give up.
-                self.fk(&q, &mut jw.fk);
-                stalled = true;
-                break;
-            }
-            iterations += 1;
         }
-        if ep < tol::NUM_POS_MM && er < tol::NUM_ROT_RAD {
-            return Ok(q);
-        }
-        if stalled {
-            // No step, however damped, gets closer: a local minimum of the pose error, i.e.
-            // the nearest the arm gets from this branch (past the edge of the workspace, or
-            // a target the calibrated arm cannot reach although the nominal one can).
-            return Err(CoreError::Unreachable {
-                reason: format!(
-                    "the nearest pose this branch reaches is {ep:.3e} mm and {er:.3e} rad \
-                     away (the target is at or beyond the edge of the workspace)"
-                ),
-            });
-        }
-        Err(CoreError::NoConvergence {
-            iterations,
-            position_mm: ep,
-            rotation_rad: er,
-        })
+        Ok(())
     }
 }
 
@@ -684,15 +541,10 @@ const WRIST_SPLITS: usize = 8;
 /// How far (rad) seeds of two branches are pushed apart at a branch boundary.
 const SEED_SPLIT: f64 = 0.02;
 
-fn elbow_of_sign(sign: f64, g: &Geometry) -> Elbow {
-    // For the KR AGILUS (α1 = +90°, α3 = +90°) the home pose (0, −90°, 90°, 0, 0, 0) has
-    // θ3 + ψ > 0; orient the flag by the family's signs so it means the same elsewhere.
-    let orient = g.s1 * g.s3;
-    if sign * orient >= 0.0 {
-        Elbow::Up
-    } else {
-        Elbow::Down
-    }
+/// Whether two joint values are equal up to whole turns (1e-7 rad).
+fn same_mod_turn(a: f64, b: f64) -> bool {
+    let d = (a - b).rem_euclid(TAU);
+    d.min(TAU - d) < 1e-7
 }
 
 fn wrap_pi(v: f64) -> f64 {
