@@ -60,6 +60,12 @@ pub struct DemoArgs {
     /// Laser tracker noise per coordinate, mm.
     #[arg(long, default_value_t = 0.01)]
     tracker_noise_mm: f64,
+    /// Any robot: a model file whose tool frame is the flange (a `trical model import`,
+    /// or a shipped one: `data/robots/ur5e.toml`, found embedded when the file is not
+    /// there). The cell is proposed around the thesis artifact (`trical cell new`), the
+    /// true robot is the model with random errors on its identifiable parameters.
+    #[arg(long, value_name = "FILE", conflicts_with = "thesis")]
+    pub robot: Option<PathBuf>,
     /// The thesis protocol on the thesis-faithful simulation (its fitted error model,
     /// tracker-facing validation, O1 tracker calibration), printed beside Tables 5.2/5.3.
     #[arg(long, conflicts_with_all = ["short", "unmodelled_deg", "tracker_noise_mm"])]
@@ -111,8 +117,67 @@ struct Inputs {
     unmodelled: Unmodelled,
 }
 
+/// A robot model from a file, or the embedded file of that path under `data/` (so
+/// `--robot data/robots/ur5e.toml` works from any folder with the binary alone).
+fn robot_model(path: &std::path::Path) -> anyhow::Result<RobotModel> {
+    if path.exists() {
+        return Ok(trical_io::files::read_robot(path)?);
+    }
+    let rel = path.to_string_lossy().replace('\\', "/");
+    let rel = rel.trim_start_matches("./").trim_start_matches("data/");
+    match crate::data::FILES.iter().find(|f| f.path == rel) {
+        Some(f) => parse(f.text, f.path),
+        None => anyhow::bail!(
+            "{}: no such file, and no embedded model of that name (trical data list)",
+            path.display()
+        ),
+    }
+}
+
+/// The inputs of `--robot`: the proposed cell around the thesis artifact, a true robot
+/// with random errors on the identifiable parameters (compliance scaled to the robot).
+fn robot_inputs(a: &DemoArgs, path: &std::path::Path) -> anyhow::Result<Inputs> {
+    use trical_core::cell_layout::{
+        LayoutOptions, horizontal_reach, propose_cell, scaled_artifact,
+    };
+    let robot = robot_model(path)?;
+    // The thesis artifact, resized to span the same share of this robot's reach as of
+    // the KR6's.
+    let factor =
+        horizontal_reach(&robot) / horizontal_reach(&parse(NOMINAL_TOML, "nominal model")?);
+    let mut artifact = scaled_artifact(&Artifact::from_toml_str(ARTIFACT_TOML)?, factor)?;
+    if let Ok(v) = std::env::var("TRICAL_MORE") {
+        let dx: f64 = v.parse().unwrap_or(300.0) * factor;
+        let extra: Vec<_> = artifact
+            .balls
+            .iter()
+            .map(|b| {
+                let mut c = b.clone();
+                c.id += 10;
+                c.xyz_mm[0] += dx;
+                c
+            })
+            .collect();
+        artifact.balls.extend(extra);
+    }
+    let layout = propose_cell(&robot, &artifact, &LayoutOptions::default())?;
+    let nominal = layout.model;
+    let mag = sim::ErrorMagnitudes::for_robot(&nominal);
+    let truth = sim::true_robot(&nominal, &nominal.identified_parameters(), &mag, a.seed)?;
+    Ok(Inputs {
+        nominal,
+        truth,
+        artifact,
+        cell: layout.collision,
+        unmodelled: Unmodelled::draw(a.unmodelled_deg, a.seed),
+    })
+}
+
 /// The embedded files, parsed.
 fn load_inputs(a: &DemoArgs) -> anyhow::Result<Inputs> {
+    if let Some(path) = &a.robot {
+        return robot_inputs(a, path);
+    }
     let cell_t: toml::Table = toml::from_str(CELL_TOML)?;
     let cell: CollisionModel = cell_t
         .get("collision")
@@ -147,6 +212,15 @@ fn plan_step(a: &DemoArgs, inp: &Inputs, hidden: bool) -> anyhow::Result<(PlanFi
         pool_orientations: if a.short { 2000 } else { 6000 },
         ..PlanOptions::default()
     };
+    if let Ok(v) = std::env::var("TRICAL_PB") {
+        o.per_ball = v.parse().unwrap_or(20);
+    }
+    if let Ok(v) = std::env::var("TRICAL_CONE") {
+        o.cone_deg = v.parse().unwrap_or(o.cone_deg);
+    }
+    if let Ok(v) = std::env::var("TRICAL_POOL") {
+        o.pool_orientations = v.parse().unwrap_or(6000);
+    }
     o.detmax.seed = a.seed;
     let mut bars = crate::progress::Stages::new(hidden);
     let p = plan(
@@ -285,10 +359,12 @@ fn validate_step(
     Ok(Validation { errors, stats })
 }
 
-/// The result table (thesis Tables 5.2/5.3 layout) with the floor and the verdict.
-fn table(v: &Validation) -> anyhow::Result<String> {
+/// The result table (thesis Tables 5.2/5.3 layout) with the floor and the verdict; the
+/// thesis' numbers beside it for the thesis robot (`with_thesis`).
+fn table(v: &Validation, with_thesis: bool) -> anyhow::Result<String> {
     // Thesis Tables 5.2/5.3 (mean, max, std), mm: nominal, TriCal, laser tracker.
-    let thesis = crate::demo_thesis::thesis_rows()?;
+    let rows = crate::demo_thesis::thesis_rows()?;
+    let thesis = |k: usize| with_thesis.then_some(rows[k]);
     let [s_nom, s_cal, s_trk, s_floor] = &v.stats;
     let line = |label: &str, s: &ErrorStats, thesis: Option<(f64, f64, f64)>| {
         let t = thesis.map_or(String::new(), |(m, x, d)| {
@@ -306,16 +382,16 @@ fn table(v: &Validation) -> anyhow::Result<String> {
         "Position errors on {} validation poses (mm)      mean     max     std",
         s_nom.n
     )?;
-    writeln!(out, "{}", line("nominal model", s_nom, Some(thesis[0])))?;
+    writeln!(out, "{}", line("nominal model", s_nom, thesis(0)))?;
     writeln!(
         out,
         "{}",
-        line("calibrated, TriCal (80 poses)", s_cal, Some(thesis[1]))
+        line("calibrated, TriCal (80 poses)", s_cal, thesis(1))
     )?;
     writeln!(
         out,
         "{}",
-        line("calibrated, laser tracker (80)", s_trk, Some(thesis[2]))
+        line("calibrated, laser tracker (80)", s_trk, thesis(2))
     )?;
     writeln!(
         out,
@@ -323,20 +399,28 @@ fn table(v: &Validation) -> anyhow::Result<String> {
         line("floor: the true model itself", s_floor, None)
     )?;
     writeln!(out)?;
-    writeln!(
-        out,
-        "TriCal improves the mean error {:.1}× (thesis: {:.1}×). The floor is what unmodelled cyclic errors and tracker noise leave;",
-        s_nom.mean / s_cal.mean.max(1e-12),
-        thesis[0].0 / thesis[1].0
-    )?;
-    writeln!(
-        out,
-        "no calibration of this model can beat it. The simulated robot is the thesis' calibrated one, so its nominal error"
-    )?;
-    writeln!(
-        out,
-        "differs from the real robot's; compare the improvement and the gap to the floor, not the absolute numbers."
-    )?;
+    let gain = s_nom.mean / s_cal.mean.max(1e-12);
+    let vs_floor = s_cal.mean / s_floor.mean.max(1e-12);
+    if with_thesis {
+        writeln!(
+            out,
+            "TriCal improves the mean error {gain:.1}× (thesis: {:.1}×); calibrated / floor = {vs_floor:.2}.",
+            rows[0].0 / rows[1].0
+        )?;
+        writeln!(
+            out,
+            "The floor is what unmodelled cyclic errors and tracker noise leave; no calibration of this model can beat it.\n\
+             The simulated robot is the thesis' calibrated one, so its nominal error differs from the real robot's;\n\
+             compare the improvement and the gap to the floor, not the absolute numbers."
+        )?;
+    } else {
+        writeln!(
+            out,
+            "TriCal improves the mean error {gain:.1}×; calibrated / floor = {vs_floor:.2}. The floor is what unmodelled\n\
+             cyclic errors and tracker noise leave; no calibration of this model can beat it. The true robot is the\n\
+             model with random errors (seeded), in a cell proposed for it around the thesis artifact."
+        )?;
+    }
     if s_cal.mean < s_floor.mean {
         writeln!(
             out,
@@ -421,9 +505,18 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     }
     let inp = load_inputs(a)?;
     prepare_out(&a.out)?;
+    std::fs::write(a.out.join("DEBUG-truth.toml"), inp.truth.to_toml_string())?;
     let hidden = crate::progress::hidden(json);
+    let truth_is = if a.robot.is_some() {
+        format!(
+            "{} with random errors on its identifiable parameters",
+            inp.nominal.name
+        )
+    } else {
+        "KR6 R700 sixx = thesis Table 5.1".into()
+    };
     log::info!(
-        "trical demo: simulated KR6 R700 sixx = thesis Table 5.1 + cyclic joint errors up to {}° + tracker noise {} mm (seed {})",
+        "trical demo: simulated {truth_is} + cyclic joint errors up to {}° + tracker noise {} mm (seed {})",
         a.unmodelled_deg,
         a.tracker_noise_mm,
         a.seed
@@ -439,7 +532,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     )?;
     write_html(a, (&plan_file, &p), &v, &report)?;
     if !json {
-        let mut out = table(&v)?;
+        let mut out = table(&v, a.robot.is_none())?;
         writeln!(
             out,
             "\nwritten to {}: plan.json measurements.csv session.mcap calibrated.toml report.json validation.json report.html",

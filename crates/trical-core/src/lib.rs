@@ -4,6 +4,7 @@
 #![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 pub mod artifact;
+pub mod cell_layout;
 pub mod chain;
 pub mod collision;
 pub mod compensate;

@@ -246,7 +246,10 @@ pub fn generate_pool(
                     continue;
                 }
                 chain.fk(&s.q, &mut ws);
-                if cell.check(&ws.frames, &mut cws).is_some() {
+                if let Some(h) = cell.check(&ws.frames, &mut cws) {
+                    if rej.collision < 8 {
+                        eprintln!("DEBUG hit {:?}", h);
+                    }
                     rej.collision += 1;
                     continue;
                 }
@@ -273,6 +276,7 @@ pub fn generate_pool(
         }
     }
     progress(total, total);
+    eprintln!("DEBUG pool {} rej {:?}", out.len(), rej);
     Ok((out, rej))
 }
 

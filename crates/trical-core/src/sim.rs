@@ -70,6 +70,38 @@ impl Default for ErrorMagnitudes {
     }
 }
 
+/// The deflection the most loaded joint of a true robot drawn with
+/// [`ErrorMagnitudes::for_robot`] may have, degrees: the thesis' KR6 (Table 5.1) deflects
+/// 0.2–0.3° at A2 and the wrist under its payload.
+pub const TRUE_DEFLECTION_DEG: f64 = 0.2;
+
+impl ErrorMagnitudes {
+    /// The default magnitudes with the compliance scaled to `model`'s size: so that the
+    /// largest holding torque over random poses deflects its joint by at most
+    /// [`TRUE_DEFLECTION_DEG`] (a KR210's torques are a hundred times a KR6's, and 0.03
+    /// deg/N·m would turn its shoulder by degrees). A model without mass or payload keeps
+    /// the default.
+    pub fn for_robot(model: &RobotModel) -> ErrorMagnitudes {
+        let chain = Chain::new(model);
+        let mut ws = Workspace::new();
+        let mut rng = StdRng::seed_from_u64(1);
+        let mut tau_max = 0.0f64;
+        for _ in 0..500 {
+            let q: Joints = std::array::from_fn(|k| {
+                let l = chain.limits[k];
+                rng.random_range(l[0]..=l[1])
+            });
+            chain.fk(&q, &mut ws);
+            tau_max = ws.tau.iter().fold(tau_max, |m, t| m.max(t.abs()));
+        }
+        let mut m = ErrorMagnitudes::default();
+        if tau_max > 1e-6 {
+            m.compliance_deg_per_nm = TRUE_DEFLECTION_DEG / tau_max;
+        }
+        m
+    }
+}
+
 /// A true robot: `nominal` with uniform errors on `params`.
 pub fn true_robot(
     nominal: &RobotModel,

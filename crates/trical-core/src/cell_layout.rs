@@ -1,0 +1,403 @@
+//! A TriCal cell for a robot trical has never seen: the robot placed so that an artifact
+//! lies in its reach, the TriCal probe mounted on its flange, and a conservative collision
+//! model sized from the robot's own geometry — what `trical cell new` proposes and
+//! `trical demo --robot` simulates.
+//!
+//! The rules, each a documented estimate to be checked on the real cell:
+//! - **Input**: a model whose tool frame is the robot's flange (`tool0` of ROS-Industrial
+//!   descriptions: z out of the flange), whose base frame is the robot's mounting frame
+//!   (z up) → frame 0, as `trical model import` writes them.
+//! - **Probe**: the thesis' TriCal bracket (data/cells/thesis-cell.toml): the TCP 120 mm
+//!   out from the flange and 30 mm off axis 6 (so θ6 stays observable), indicator axes
+//!   along the TCP frame's +x, +y, +z with x along the offset and z back toward the
+//!   flange, [`PROBE_PAYLOAD_KG`] on the flange (the probe without the thesis' extra
+//!   weights: a small arm's rated payload may be 3 kg).
+//! - **Placement**: the robot stands on the artifact's table (its mounting plane
+//!   [`TABLE_BELOW_LOWEST_BALL_MM`] plus the wrist capsule's diameter below the lowest
+//!   ball centre: the artifact's stand lifts the balls clear of a large wrist), facing the artifact (its
+//!   +x toward it), the artifact's centre at `reach_fraction` of the flange's horizontal
+//!   reach from axis 1: far enough for the probe to come at the balls from many
+//!   directions, near enough for the wrist to turn there.
+//! - **Collision model**: the table; each ball on a 6 mm stem from the table (an artifact
+//!   on riser blocks needs its blocks added as boxes); each link a capsule along the chord
+//!   from its frame's origin to the next frame's origin (stopped short where the next
+//!   link has no length, a spherical wrist), with a radius proportional to the
+//!   reach ([`UPPER_ARM_RADIUS_PER_REACH`], [`WRIST_RADIUS_PER_REACH`]: the KR6's drawings
+//!   scaled); the base a column from the mounting plane to frame 1; the probe body and
+//!   its three indicators as in the thesis cell.
+
+use nalgebra::Vector3;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use crate::artifact::Artifact;
+use crate::chain::{Chain, Joints, Workspace};
+use crate::collision::{CapsuleSpec, CollisionModel};
+use crate::error::{CoreError, Result};
+use crate::frame::{Frame, rot_x};
+use crate::identifiable::{IdentifiableOptions, MeasurementKind, identifiable_parameters};
+use crate::model::{Payload, RobotModel};
+use crate::serial_chain::frame_spec;
+
+/// The probe's mass on the flange, kg (TriCal without extra weights).
+pub const PROBE_PAYLOAD_KG: f64 = 2.0;
+/// The table top under the artifact, this far below the lowest ball centre, mm (the
+/// thesis cell: 75.9 mm under ball 1).
+pub const TABLE_BELOW_LOWEST_BALL_MM: f64 = 75.0;
+/// Capsule radius of the base, shoulder and upper arm per mm of reach (KR6: 55 mm at
+/// 700 mm reach, with margin).
+pub const UPPER_ARM_RADIUS_PER_REACH: f64 = 0.08;
+/// Capsule radius of the forearm and wrist per mm of reach (KR6: 40 mm).
+pub const WRIST_RADIUS_PER_REACH: f64 = 0.06;
+/// Poses sampled to measure the reach.
+const REACH_SAMPLES: usize = 4000;
+
+/// How to lay the cell out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LayoutOptions {
+    /// The artifact's centre from axis 1, as a fraction of the flange's horizontal reach.
+    pub reach_fraction: f64,
+    /// Clearance every collision check keeps, mm.
+    pub clearance_mm: f64,
+    /// Probe mass on the flange, kg.
+    pub payload_kg: f64,
+}
+
+impl Default for LayoutOptions {
+    fn default() -> Self {
+        Self {
+            reach_fraction: 0.55,
+            clearance_mm: 5.0,
+            payload_kg: PROBE_PAYLOAD_KG,
+        }
+    }
+}
+
+impl LayoutOptions {
+    /// Refuse options no cell can have, naming the option.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str, reason: String| CoreError::InvalidOption {
+            name: name.into(),
+            reason,
+        };
+        if !(self.reach_fraction > 0.1 && self.reach_fraction < 0.95) {
+            return Err(bad(
+                "reach fraction",
+                format!("{} is not in (0.1, 0.95)", self.reach_fraction),
+            ));
+        }
+        if !(self.clearance_mm.is_finite() && (0.0..=100.0).contains(&self.clearance_mm)) {
+            return Err(bad(
+                "clearance",
+                format!("{} mm is not in [0, 100]", self.clearance_mm),
+            ));
+        }
+        if !(self.payload_kg.is_finite() && (0.0..=1000.0).contains(&self.payload_kg)) {
+            return Err(bad(
+                "payload",
+                format!("{} kg is not in [0, 1000]", self.payload_kg),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A proposed cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellLayout {
+    /// The robot as placed: base frame in the artifact (world) frame, the probe's TCP as
+    /// tool frame, its mass as payload, `[identify]` computed for this tool.
+    pub model: RobotModel,
+    /// The collision model.
+    pub collision: CollisionModel,
+    /// The robot's mounting frame in the world.
+    pub placement: Frame,
+    /// The flange's horizontal reach from axis 1, mm.
+    pub reach_mm: f64,
+}
+
+/// The TCP of the TriCal probe in the thesis' flange frame (F6 of the KR6 model, z back
+/// toward the wrist), mm.
+const PROBE_TCP_F6: [f64; 3] = [30.0, 0.0, -120.0];
+/// The probe's centre of mass there, mm (thesis cell).
+const PROBE_COM_F6: [f64; 3] = [20.0, 0.0, -70.0];
+/// The thesis cell's flange and probe capsules, in that frame: name, frame, from, to, radius.
+const PROBE_SHAPES: [(&str, i32, [f64; 3], [f64; 3], f64); 5] = [
+    ("flange", 6, [0.0, 0.0, 0.0], [0.0, 0.0, -15.0], 32.0),
+    (
+        "TriCal body",
+        7,
+        [0.0, 0.0, -15.0],
+        [20.0, 0.0, -65.0],
+        30.0,
+    ),
+    (
+        "indicator +x",
+        7,
+        [50.0, 0.0, -120.0],
+        [110.0, 0.0, -120.0],
+        8.0,
+    ),
+    (
+        "indicator +y",
+        7,
+        [30.0, 20.0, -120.0],
+        [30.0, 80.0, -120.0],
+        8.0,
+    ),
+    (
+        "indicator +z",
+        7,
+        [30.0, 0.0, -100.0],
+        [30.0, 0.0, -65.0],
+        8.0,
+    ),
+];
+
+/// Propose a cell for `robot` (tool = flange, see the module docs) around `artifact`.
+pub fn propose_cell(
+    robot: &RobotModel,
+    artifact: &Artifact,
+    o: &LayoutOptions,
+) -> Result<CellLayout> {
+    o.validate()?;
+    robot.validate()?;
+    artifact.validate()?;
+    let flange = Frame::from_xyz_zyx(robot.tool.xyz_mm, robot.tool.zyx_deg.map(f64::to_radians));
+    // The thesis' F6 (z toward the wrist) is the flange turned half a turn about x.
+    let probe_frame = flange * Frame::rotation(rot_x(std::f64::consts::PI));
+    let reach_mm = horizontal_reach(robot);
+    let lowest = artifact
+        .balls
+        .iter()
+        .map(|b| b.xyz_mm[2])
+        .fold(f64::INFINITY, f64::min);
+    // A large wrist cannot come down to balls just above the table: the artifact's stand
+    // raises them by the wrist's diameter (so a KR210 reaches them as a KR6 does).
+    let table_z = lowest - TABLE_BELOW_LOWEST_BALL_MM - 2.0 * wrist_radius(reach_mm);
+    let n = artifact.balls.len() as f64;
+    let centre = artifact
+        .balls
+        .iter()
+        .fold(Vector3::zeros(), |s, b| s + Vector3::from(b.xyz_mm))
+        / n;
+    let rf: f64 = std::env::var("TRICAL_RF")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(o.reach_fraction);
+    let placement = Frame::translation(centre[0] - rf * reach_mm, centre[1], table_z);
+    let mounting = Frame::from_xyz_zyx(robot.base.xyz_mm, robot.base.zyx_deg.map(f64::to_radians));
+    let mut model = robot.clone();
+    model.base = frame_spec(&(placement * mounting));
+    let ext: f64 = std::env::var("TRICAL_EXT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1.0);
+    model.tool = frame_spec(
+        &(probe_frame
+            * Frame::translation(
+                PROBE_TCP_F6[0] * ext,
+                PROBE_TCP_F6[1],
+                PROBE_TCP_F6[2] * ext,
+            )),
+    );
+    let com = probe_frame.transform_point(&Vector3::from(PROBE_COM_F6));
+    model.payload = Payload {
+        mass_kg: o.payload_kg,
+        com_mm: [com[0], com[1], com[2]],
+    };
+    let mut io = IdentifiableOptions::default();
+    if std::env::var("TRICAL_NOC").is_ok() {
+        io.exclude = crate::params::ParamId::all()
+            .filter(|p| matches!(p.kind(), crate::params::ParamKind::C(_)))
+            .collect();
+    }
+    let set = identifiable_parameters(&model, MeasurementKind::Balls, &io)?;
+    let model = set.apply_to(&model);
+    let collision = collision_model(
+        &model,
+        &mounting,
+        &probe_frame,
+        artifact,
+        table_z,
+        reach_mm,
+        o,
+    );
+    collision.validate()?;
+    Ok(CellLayout {
+        model,
+        collision,
+        placement,
+        reach_mm,
+    })
+}
+
+/// `artifact` scaled by `factor` about its balls' centroid (ball size and nests kept
+/// relative): the thesis artifact resized for a robot of another reach, so that it spans
+/// the same share of the workspace as it does of the KR6's (a calibration is only as good
+/// as the volume it measures; a KR210 calibrated on a KR6's artifact extrapolates).
+pub fn scaled_artifact(artifact: &Artifact, factor: f64) -> Result<Artifact> {
+    if !(factor.is_finite() && factor > 0.05 && factor < 20.0) {
+        return Err(CoreError::InvalidOption {
+            name: "artifact scale".into(),
+            reason: format!("{factor} is not in (0.05, 20)"),
+        });
+    }
+    let n = artifact.balls.len().max(1) as f64;
+    let c = artifact
+        .balls
+        .iter()
+        .fold(Vector3::zeros(), |s, b| s + Vector3::from(b.xyz_mm))
+        / n;
+    let scale = |p: [f64; 3]| {
+        let v = c + (Vector3::from(p) - c) * factor;
+        [v[0], v[1], v[2]]
+    };
+    let mut out = artifact.clone();
+    out.name = format!("{} (scaled ×{factor:.3})", artifact.name);
+    for b in &mut out.balls {
+        b.xyz_mm = scale(b.xyz_mm);
+    }
+    out.nests_xyz_mm = artifact.nests_xyz_mm.map(|ns| ns.map(scale));
+    out.validate()?;
+    Ok(out)
+}
+
+/// The capsule radius of the forearm and wrist, mm.
+fn wrist_radius(reach_mm: f64) -> f64 {
+    (std::env::var("TRICAL_WR")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(WRIST_RADIUS_PER_REACH)
+        * reach_mm)
+        .max(20.0)
+}
+
+/// The largest horizontal distance of the flange from the mounting frame's z axis over
+/// random joint values (deterministic), mm: the robot's reach as the layout uses it.
+pub fn horizontal_reach(robot: &RobotModel) -> f64 {
+    let mut m = robot.clone();
+    m.base = Default::default();
+    let chain = Chain::new(&m);
+    let mut ws = Workspace::new();
+    let mut rng = StdRng::seed_from_u64(1);
+    let mut best = 0.0f64;
+    for _ in 0..REACH_SAMPLES {
+        let q: Joints = std::array::from_fn(|k| {
+            let l = chain.limits[k];
+            rng.random_range(l[0]..=l[1])
+        });
+        let p = chain.fk(&q, &mut ws).p;
+        best = best.max(p[0].hypot(p[1]));
+    }
+    best
+}
+
+/// The collision model of the module docs.
+fn collision_model(
+    model: &RobotModel,
+    mounting: &Frame,
+    probe_frame: &Frame,
+    artifact: &Artifact,
+    table_z: f64,
+    reach_mm: f64,
+    o: &LayoutOptions,
+) -> CollisionModel {
+    let chain = Chain::new(model);
+    let arm_r = (std::env::var("TRICAL_AR")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(UPPER_ARM_RADIUS_PER_REACH)
+        * reach_mm)
+        .max(25.0);
+    let wrist_r = wrist_radius(reach_mm);
+    let capsule =
+        |name: String, frame: i32, a: Vector3<f64>, b: Vector3<f64>, r: f64| CapsuleSpec {
+            name,
+            frame,
+            from_mm: [a[0], a[1], a[2]],
+            to_mm: [b[0], b[1], b[2]],
+            radius_mm: r,
+        };
+    let radius = artifact.ball_diameter_mm / 2.0;
+    let mut capsules: Vec<CapsuleSpec> = artifact
+        .balls
+        .iter()
+        .map(|b| {
+            let c = Vector3::from(b.xyz_mm);
+            capsule(
+                format!("stem of ball {}", b.id),
+                -1,
+                Vector3::new(c[0], c[1], table_z),
+                Vector3::new(c[0], c[1], c[2] - radius),
+                6.0,
+            )
+        })
+        .collect();
+    // The base: a pedestal, the lowest quarter of the way from the mounting point to frame
+    // 1's origin (frame 0); the column above it turns with axis 1 and is link 1's: from
+    // frame 1's origin down the axis to the mounting point (in frame 1, where it does not
+    // move with q1), so that the upper arm, adjacent to it, is not checked against it.
+    let mount_in_f0 = mounting.inverse().transform_point(&Vector3::zeros());
+    let f1 = chain.links[0].p;
+    // The pedestal stops short of where the upper arm (checked against it) starts: by
+    // both radii and the clearance below frame 1 (a UR's shoulder is on axis 1).
+    let column = f1 - mount_in_f0;
+    let pedestal_r = arm_r * 1.5;
+    let height = (column.norm() * 0.25).min(column.norm() - pedestal_r - arm_r - o.clearance_mm);
+    if height > 0.0 {
+        let top = mount_in_f0 + column * (height / column.norm());
+        capsules.push(capsule("base".into(), 0, mount_in_f0, top, pedestal_r));
+    }
+    let f1_at_zero = chain.links[0].transform(0.0);
+    let mount_in_f1 = f1_at_zero.inverse().transform_point(&mount_in_f0);
+    let column_foot = mount_in_f1 * 0.75;
+    capsules.push(capsule(
+        "link 1 (column)".into(),
+        1,
+        Vector3::zeros(),
+        column_foot,
+        arm_r,
+    ));
+    let radius_of = |i: usize| if i <= 3 { arm_r } else { wrist_r };
+    for i in 1..6 {
+        let (r, end) = (radius_of(i), chain.links[i].p);
+        // Where the next link has no length (a spherical wrist: frames 4 and 5 share an
+        // origin), this capsule would touch link i+2's by construction, and they are
+        // checked against each other: stop it short of that link's capsule; the next
+        // link's sphere covers the gap.
+        let next_len = if i < 5 {
+            chain.links[i + 1].p.norm()
+        } else {
+            f64::INFINITY
+        };
+        let trim = r + radius_of((i + 2).min(6)) + o.clearance_mm;
+        let end = if next_len < trim && end.norm() > trim {
+            end * (1.0 - trim / end.norm())
+        } else {
+            end
+        };
+        capsules.push(capsule(
+            format!("link {i}"),
+            i as i32,
+            Vector3::zeros(),
+            end,
+            r,
+        ));
+    }
+    for (name, frame, a, b, r) in PROBE_SHAPES {
+        capsules.push(capsule(
+            name.into(),
+            frame,
+            probe_frame.transform_point(&Vector3::from(a)),
+            probe_frame.transform_point(&Vector3::from(b)),
+            r,
+        ));
+    }
+    CollisionModel {
+        table_z_mm: table_z,
+        clearance_mm: o.clearance_mm,
+        boxes: Vec::new(),
+        capsules,
+    }
+}
