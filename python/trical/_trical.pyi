@@ -251,7 +251,8 @@ class Robot:
 
         :param pose: as for :meth:`ik` (mm and degrees).
         :returns: dicts ``{"q_deg": ndarray (6,) in degrees, "shoulder": "front" | "back",
-            "elbow": "up" | "down", "wrist": "noflip" | "flip"}``.
+            "elbow": "up" | "down", "wrist": "noflip" | "flip"}``; the flags are ``None``
+            for a chain in no analytic family (see docs/formats.md, ``trical ik``).
         :raises KinematicsError: as :meth:`ik`.
         """
 

@@ -22,7 +22,7 @@ use trical_core::observation::{
 };
 use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::sim::{self, Unmodelled};
-use trical_core::validate::{ErrorStats, position_errors, stats};
+use trical_core::validate::{ArmVolume, ErrorStats, position_errors, stats};
 use trical_core::{
     Artifact, Chain, Identification, IdentifyOptions, Joints, ParamId, RobotModel, Workspace,
     identify,
@@ -80,14 +80,27 @@ fn parse(text: &str, what: &str) -> anyhow::Result<RobotModel> {
     RobotModel::from_toml_str(text).map_err(|e| anyhow::anyhow!("embedded {what}: {e}"))
 }
 
-/// Random joint sets inside the limits whose nominal pose is collision-free.
+/// Random joint sets inside the limits (and, given `volume`, with q1–q3 inside it) whose
+/// nominal pose is collision-free.
 fn random_poses(
     model: &RobotModel,
     cell: &CollisionModel,
     n: usize,
     rng: &mut StdRng,
+    volume: Option<&ArmVolume>,
 ) -> Vec<Joints> {
-    let chain = Chain::new(model);
+    let mut chain = Chain::new(model);
+    if let Some(v) = volume {
+        // The draw below keeps 10° inside the limits: widen the box by as much.
+        let m = 10f64.to_radians();
+        for k in 0..3 {
+            let lo = (v.min[k] - m).max(chain.limits[k][0]);
+            let hi = (v.max[k] + m)
+                .min(chain.limits[k][1])
+                .max(lo + 2.0 * m + 1e-6);
+            chain.limits[k] = [lo, hi];
+        }
+    }
     let mut ws = Workspace::new();
     let mut cws = CollisionWorkspace::default();
     let margin = 10f64.to_radians();
@@ -145,21 +158,7 @@ fn robot_inputs(a: &DemoArgs, path: &std::path::Path) -> anyhow::Result<Inputs> 
     // the KR6's.
     let factor =
         horizontal_reach(&robot) / horizontal_reach(&parse(NOMINAL_TOML, "nominal model")?);
-    let mut artifact = scaled_artifact(&Artifact::from_toml_str(ARTIFACT_TOML)?, factor)?;
-    if let Ok(v) = std::env::var("TRICAL_MORE") {
-        let dx: f64 = v.parse().unwrap_or(300.0) * factor;
-        let extra: Vec<_> = artifact
-            .balls
-            .iter()
-            .map(|b| {
-                let mut c = b.clone();
-                c.id += 10;
-                c.xyz_mm[0] += dx;
-                c
-            })
-            .collect();
-        artifact.balls.extend(extra);
-    }
+    let artifact = scaled_artifact(&Artifact::from_toml_str(ARTIFACT_TOML)?, factor)?;
     let layout = propose_cell(&robot, &artifact, &LayoutOptions::default())?;
     let nominal = layout.model;
     let mag = sim::ErrorMagnitudes::for_robot(&nominal);
@@ -212,15 +211,6 @@ fn plan_step(a: &DemoArgs, inp: &Inputs, hidden: bool) -> anyhow::Result<(PlanFi
         pool_orientations: if a.short { 2000 } else { 6000 },
         ..PlanOptions::default()
     };
-    if let Ok(v) = std::env::var("TRICAL_PB") {
-        o.per_ball = v.parse().unwrap_or(20);
-    }
-    if let Ok(v) = std::env::var("TRICAL_CONE") {
-        o.cone_deg = v.parse().unwrap_or(o.cone_deg);
-    }
-    if let Ok(v) = std::env::var("TRICAL_POOL") {
-        o.pool_orientations = v.parse().unwrap_or(6000);
-    }
     o.detmax.seed = a.seed;
     let mut bars = crate::progress::Stages::new(hidden);
     let p = plan(
@@ -322,6 +312,8 @@ fn identify_step(
 struct Validation {
     errors: [Vec<f64>; 4],
     stats: [ErrorStats; 4],
+    /// The same four on validation poses inside the calibrated arm volume.
+    in_volume: [ErrorStats; 4],
 }
 
 /// Steps 4 and 5: validation poses measured by a simulated laser tracker, and a tracker
@@ -332,16 +324,17 @@ fn validate_step(
     inp: &Inputs,
     calibrated: &RobotModel,
     params: &[ParamId],
+    plan_file: &PlanFile,
 ) -> anyhow::Result<Validation> {
     let mut rng = StdRng::seed_from_u64(a.seed.wrapping_mul(0x9e37_79b9));
     let n_validation = if a.short { 150 } else { 500 };
-    let vq = random_poses(&inp.nominal, &inp.cell, n_validation, &mut rng);
+    let vq = random_poses(&inp.nominal, &inp.cell, n_validation, &mut rng, None);
     let tracker = |qs: &[Joints], seed| {
         sim::tracker_points_at(&inp.truth, qs, &inp.unmodelled, a.tracker_noise_mm, seed)
     };
     let validation = tracker(&vq, a.seed + 1);
     trical_io::measurements::write_point_csv(&a.out.join("validation-points.csv"), &validation)?;
-    let tq = random_poses(&inp.nominal, &inp.cell, 80, &mut rng);
+    let tq = random_poses(&inp.nominal, &inp.cell, 80, &mut rng, None);
     let tracker_pts = tracker(&tq, a.seed + 2);
     let tracker_id = identify(
         &inp.nominal,
@@ -355,8 +348,29 @@ fn validate_step(
     )?;
     let errors = [&inp.nominal, calibrated, &tracker_id.model, &inp.truth]
         .map(|m| position_errors(m, &validation));
-    let stats = [0, 1, 2, 3].map(|k| stats(&errors[k]));
-    Ok(Validation { errors, stats })
+    let stats_all = [0, 1, 2, 3].map(|k| stats(&errors[k]));
+    // Inside the arm volume the plan measured in (q1–q3 as its probe poses span them).
+    let planned: Vec<Joints> = plan_file
+        .poses
+        .iter()
+        .map(|p| p.probe_deg.map(f64::to_radians))
+        .collect();
+    let volume = ArmVolume::of(&planned).ok_or_else(|| anyhow::anyhow!("the plan has no poses"))?;
+    let iq = random_poses(
+        &inp.nominal,
+        &inp.cell,
+        n_validation,
+        &mut rng,
+        Some(&volume),
+    );
+    let inside = tracker(&iq, a.seed + 3);
+    let in_volume = [&inp.nominal, calibrated, &tracker_id.model, &inp.truth]
+        .map(|m| stats(&position_errors(m, &inside)));
+    Ok(Validation {
+        errors,
+        stats: stats_all,
+        in_volume,
+    })
 }
 
 /// The result table (thesis Tables 5.2/5.3 layout) with the floor and the verdict; the
@@ -398,13 +412,36 @@ fn table(v: &Validation, with_thesis: bool) -> anyhow::Result<String> {
         "{}",
         line("floor: the true model itself", s_floor, None)
     )?;
+    let [i_nom, i_cal, i_trk, i_floor] = &v.in_volume;
+    writeln!(
+        out,
+        "Inside the calibrated arm volume (q1-q3 as the plan spans them; {} poses):",
+        i_nom.n
+    )?;
+    writeln!(out, "{}", line("nominal model", i_nom, None))?;
+    writeln!(
+        out,
+        "{}",
+        line("calibrated, TriCal (80 poses)", i_cal, None)
+    )?;
+    writeln!(
+        out,
+        "{}",
+        line("calibrated, laser tracker (80)", i_trk, None)
+    )?;
+    writeln!(
+        out,
+        "{}",
+        line("floor: the true model itself", i_floor, None)
+    )?;
     writeln!(out)?;
     let gain = s_nom.mean / s_cal.mean.max(1e-12);
     let vs_floor = s_cal.mean / s_floor.mean.max(1e-12);
+    let in_floor = i_cal.mean / i_floor.mean.max(1e-12);
     if with_thesis {
         writeln!(
             out,
-            "TriCal improves the mean error {gain:.1}× (thesis: {:.1}×); calibrated / floor = {vs_floor:.2}.",
+            "TriCal improves the mean error {gain:.1}× (thesis: {:.1}×); calibrated / floor = {vs_floor:.2} ({in_floor:.2} inside the calibrated volume).",
             rows[0].0 / rows[1].0
         )?;
         writeln!(
@@ -416,9 +453,10 @@ fn table(v: &Validation, with_thesis: bool) -> anyhow::Result<String> {
     } else {
         writeln!(
             out,
-            "TriCal improves the mean error {gain:.1}×; calibrated / floor = {vs_floor:.2}. The floor is what unmodelled\n\
-             cyclic errors and tracker noise leave; no calibration of this model can beat it. The true robot is the\n\
-             model with random errors (seeded), in a cell proposed for it around the thesis artifact."
+            "TriCal improves the mean error {gain:.1}×; calibrated / floor = {vs_floor:.2} ({in_floor:.2} inside the\n\
+             calibrated volume). The floor is what unmodelled cyclic errors and tracker noise leave; no calibration of\n\
+             this model can beat it. The true robot is the model with random errors (seeded), in a cell proposed for\n\
+             it around the thesis artifact scaled to its reach."
         )?;
     }
     if s_cal.mean < s_floor.mean {
@@ -442,6 +480,13 @@ fn validation_json(a: &DemoArgs, v: &Validation) -> serde_json::Value {
         "calibrated": j(s_cal),
         "tracker_calibrated": j(s_trk),
         "floor": j(s_floor),
+        "in_volume": {
+            "n": v.in_volume[0].n,
+            "nominal": j(&v.in_volume[0]),
+            "calibrated": j(&v.in_volume[1]),
+            "tracker_calibrated": j(&v.in_volume[2]),
+            "floor": j(&v.in_volume[3]),
+        },
         "seed": a.seed,
     })
 }
@@ -505,7 +550,6 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     }
     let inp = load_inputs(a)?;
     prepare_out(&a.out)?;
-    std::fs::write(a.out.join("DEBUG-truth.toml"), inp.truth.to_toml_string())?;
     let hidden = crate::progress::hidden(json);
     let truth_is = if a.robot.is_some() {
         format!(
@@ -524,7 +568,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     let (plan_file, p) = plan_step(a, &inp, hidden)?;
     let (summary, motion_s) = measure_step(a, &inp, &plan_file, hidden)?;
     let (id, report, params) = identify_step(a, &inp, &summary)?;
-    let v = validate_step(a, &inp, &id.model, &params)?;
+    let v = validate_step(a, &inp, &id.model, &params, &plan_file)?;
     let validation = validation_json(a, &v);
     trical_io::write_atomic(
         &a.out.join("validation.json"),

@@ -51,23 +51,21 @@ pub fn run(args: &IkArgs, json: bool) -> anyhow::Result<()> {
         let err = (chain.fk(&s.q, &mut ws).p - target.p).norm();
         let c = s.config.to_string();
         let mut flags = c.split('/');
+        // A chain in no analytic family has no configuration flags: "n/a", not a guess.
+        let flag = |v: Option<&str>, yes: &'static str, no: &'static str| {
+            if !s.has_config {
+                "n/a"
+            } else if v == Some(yes) {
+                yes
+            } else {
+                no
+            }
+        };
         let line = IkLine {
             q_deg: s.q.map(f64::to_degrees),
-            shoulder: if flags.next() == Some("front") {
-                "front"
-            } else {
-                "back"
-            },
-            elbow: if flags.next() == Some("up") {
-                "up"
-            } else {
-                "down"
-            },
-            wrist: if flags.next() == Some("flip") {
-                "flip"
-            } else {
-                "noflip"
-            },
+            shoulder: flag(flags.next(), "front", "back"),
+            elbow: flag(flags.next(), "up", "down"),
+            wrist: flag(flags.next(), "flip", "noflip"),
             error_mm: err,
         };
         // A non-finite result is an error, in text as in JSON.

@@ -21,6 +21,7 @@
 #![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
 mod batch;
+mod cell_cmd;
 mod compensate;
 mod data;
 mod demo;
@@ -109,6 +110,9 @@ enum Command {
     Master(master::MasterArgs),
     /// Run a plan against the cell (approach, probe, centre, record, retract).
     Measure(Box<measure::MeasureArgs>),
+    /// A cell for a new robot: placement, probe, collision model.
+    #[command(subcommand)]
+    Cell(cell_cmd::CellCmd),
     /// Robot models: from and to URDF, their identifiable parameters.
     #[command(subcommand)]
     Model(model::ModelCmd),
@@ -157,6 +161,7 @@ fn main() -> ExitCode {
         Command::Master(a) => master::run(&a, json),
         Command::Measure(a) => measure::run(&a, json),
         Command::Model(c) => model::run(&c, json),
+        Command::Cell(c) => cell_cmd::run(&c, json),
         Command::Plan(a) => plan_tracker::run(&a, json),
         Command::Simulate(c) => simulate::run(&c, json),
         Command::Sim(c) => sim_serve::run(&c, json),

@@ -65,7 +65,7 @@ struct DependencyLine {
 #[derive(Serialize)]
 struct DroppedLine {
     name: &'static str,
-    /// `unseen`, `dependent` or `excluded`.
+    /// `unseen`, `dependent`, `excluded` or `no_link_masses`.
     reason: &'static str,
     explanation: String,
     residual: f64,
@@ -95,6 +95,7 @@ fn report(args: &ParamsArgs, set: &IdentifiableSet, written: bool) -> Report {
             let (reason, on) = match &d.reason {
                 DropReason::Unseen => ("unseen", Vec::new()),
                 DropReason::Excluded => ("excluded", Vec::new()),
+                DropReason::NoLinkMasses => ("no_link_masses", Vec::new()),
                 DropReason::Dependent { on } => (
                     "dependent",
                     on.iter()

@@ -122,7 +122,9 @@ const PROBE_TCP_F6: [f64; 3] = [30.0, 0.0, -120.0];
 /// The probe's centre of mass there, mm (thesis cell).
 const PROBE_COM_F6: [f64; 3] = [20.0, 0.0, -70.0];
 /// The thesis cell's flange and probe capsules, in that frame: name, frame, from, to, radius.
-const PROBE_SHAPES: [(&str, i32, [f64; 3], [f64; 3], f64); 5] = [
+/// A capsule of the probe: name, frame, from, to (mm, thesis F6), radius (mm).
+type ProbeShape = (&'static str, i32, [f64; 3], [f64; 3], f64);
+const PROBE_SHAPES: [ProbeShape; 5] = [
     ("flange", 6, [0.0, 0.0, 0.0], [0.0, 0.0, -15.0], 32.0),
     (
         "TriCal body",
@@ -181,38 +183,22 @@ pub fn propose_cell(
         .iter()
         .fold(Vector3::zeros(), |s, b| s + Vector3::from(b.xyz_mm))
         / n;
-    let rf: f64 = std::env::var("TRICAL_RF")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(o.reach_fraction);
-    let placement = Frame::translation(centre[0] - rf * reach_mm, centre[1], table_z);
+    let placement = Frame::translation(centre[0] - o.reach_fraction * reach_mm, centre[1], table_z);
     let mounting = Frame::from_xyz_zyx(robot.base.xyz_mm, robot.base.zyx_deg.map(f64::to_radians));
     let mut model = robot.clone();
     model.base = frame_spec(&(placement * mounting));
-    let ext: f64 = std::env::var("TRICAL_EXT")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1.0);
-    model.tool = frame_spec(
-        &(probe_frame
-            * Frame::translation(
-                PROBE_TCP_F6[0] * ext,
-                PROBE_TCP_F6[1],
-                PROBE_TCP_F6[2] * ext,
-            )),
-    );
+    let [tx, ty, tz] = PROBE_TCP_F6;
+    model.tool = frame_spec(&(probe_frame * Frame::translation(tx, ty, tz)));
     let com = probe_frame.transform_point(&Vector3::from(PROBE_COM_F6));
     model.payload = Payload {
         mass_kg: o.payload_kg,
         com_mm: [com[0], com[1], com[2]],
     };
-    let mut io = IdentifiableOptions::default();
-    if std::env::var("TRICAL_NOC").is_ok() {
-        io.exclude = crate::params::ParamId::all()
-            .filter(|p| matches!(p.kind(), crate::params::ParamKind::C(_)))
-            .collect();
-    }
-    let set = identifiable_parameters(&model, MeasurementKind::Balls, &io)?;
+    let set = identifiable_parameters(
+        &model,
+        MeasurementKind::Balls,
+        &IdentifiableOptions::default(),
+    )?;
     let model = set.apply_to(&model);
     let collision = collision_model(
         &model,
@@ -265,12 +251,7 @@ pub fn scaled_artifact(artifact: &Artifact, factor: f64) -> Result<Artifact> {
 
 /// The capsule radius of the forearm and wrist, mm.
 fn wrist_radius(reach_mm: f64) -> f64 {
-    (std::env::var("TRICAL_WR")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(WRIST_RADIUS_PER_REACH)
-        * reach_mm)
-        .max(20.0)
+    (WRIST_RADIUS_PER_REACH * reach_mm).max(20.0)
 }
 
 /// The largest horizontal distance of the flange from the mounting frame's z axis over
@@ -304,12 +285,7 @@ fn collision_model(
     o: &LayoutOptions,
 ) -> CollisionModel {
     let chain = Chain::new(model);
-    let arm_r = (std::env::var("TRICAL_AR")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(UPPER_ARM_RADIUS_PER_REACH)
-        * reach_mm)
-        .max(25.0);
+    let arm_r = (UPPER_ARM_RADIUS_PER_REACH * reach_mm).max(25.0);
     let wrist_r = wrist_radius(reach_mm);
     let capsule =
         |name: String, frame: i32, a: Vector3<f64>, b: Vector3<f64>, r: f64| CapsuleSpec {

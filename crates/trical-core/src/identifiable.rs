@@ -174,6 +174,12 @@ pub enum DropReason {
     },
     /// Left out by [`IdentifiableOptions::exclude`].
     Excluded,
+    /// A compliance of a model without link masses: its holding torques are the
+    /// payload's alone and miss the arm's own weight, which causes most of a real arm's
+    /// deflection (the KR6: 28 kg of links against a 6 kg probe); a compliance fitted to
+    /// the payload's torque would absorb that weight's effect — and, where the arm moves
+    /// little, joint offsets too (c·τ of a nearly constant τ is an offset).
+    NoLinkMasses,
 }
 
 /// A dropped parameter and why.
@@ -193,6 +199,11 @@ impl Dropped {
     pub fn explain(&self) -> String {
         match &self.reason {
             DropReason::Excluded => "excluded: known from elsewhere, not identified".into(),
+            DropReason::NoLinkMasses => {
+                "the model has no link masses: its torques miss the arm's own weight \
+                 (give mass_kg and com_mm to identify compliance)"
+                    .into()
+            }
             DropReason::Unseen => format!("no measurement sees it: {}", unseen_why(self.param)),
             DropReason::Dependent { on } => {
                 let terms: Vec<String> = on
@@ -505,7 +516,15 @@ pub fn identifiable_parameters(
 ) -> Result<IdentifiableSet> {
     model.validate()?;
     options.validate()?;
-    let candidates = preference_order(model, &options.exclude);
+    let massless: Vec<ParamId> = if model.joints.iter().all(|j| j.mass_kg == 0.0) {
+        ParamId::all()
+            .filter(|p| matches!(p.kind(), ParamKind::C(_)) && !options.exclude.contains(p))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let left_out: Vec<ParamId> = options.exclude.iter().chain(&massless).copied().collect();
+    let candidates = preference_order(model, &left_out);
     if 3 * options.poses < candidates.len() {
         return Err(CoreError::TooFewMeasurements {
             equations: 3 * options.poses,
@@ -525,6 +544,11 @@ pub fn identifiable_parameters(
             reason: DropReason::Excluded,
             residual: 0.0,
         })
+        .chain(massless.iter().map(|&p| Dropped {
+            param: p,
+            reason: DropReason::NoLinkMasses,
+            residual: 0.0,
+        }))
         .collect();
     for (c, (frac, status)) in o.status.iter().enumerate() {
         let param = candidates[c];

@@ -153,10 +153,16 @@ fn singular(chain: &Chain, q: &Joints, ws: &mut Workspace, o: &PlanOptions) -> b
     if u.cross(&v).norm() < o.elbow_min_deg.to_radians().sin() {
         return true;
     }
-    // Shoulder: wrist centre distance from axis 1.
+    // Shoulder: the wrist centre's distance from axis 1 in the arm's plane, i.e. along
+    // z1 × z2 — the lateral offset along axis 2 (a UR's shoulder offset) does not keep
+    // the arm away from the singularity, where the front and back solutions meet.
     let z1 = f[1].r.column(2).into_owned();
+    let n = z1.cross(&f[2].r.column(2));
     let w = f[4].p - f[1].p;
-    (w - z1 * w.dot(&z1)).norm() < o.shoulder_min_mm
+    if n.norm() < 1e-9 {
+        return (w - z1 * w.dot(&z1)).norm() < o.shoulder_min_mm;
+    }
+    w.dot(&n).abs() / n.norm() < o.shoulder_min_mm
 }
 
 fn inside(chain: &Chain, q: &Joints, margin: f64) -> bool {
@@ -246,10 +252,7 @@ pub fn generate_pool(
                     continue;
                 }
                 chain.fk(&s.q, &mut ws);
-                if let Some(h) = cell.check(&ws.frames, &mut cws) {
-                    if rej.collision < 8 {
-                        eprintln!("DEBUG hit {:?}", h);
-                    }
+                if cell.check(&ws.frames, &mut cws).is_some() {
                     rej.collision += 1;
                     continue;
                 }
@@ -276,7 +279,6 @@ pub fn generate_pool(
         }
     }
     progress(total, total);
-    eprintln!("DEBUG pool {} rej {:?}", out.len(), rej);
     Ok((out, rej))
 }
 

@@ -12,6 +12,43 @@ use crate::frame::Frame;
 use crate::model::RobotModel;
 use crate::observation::PointMeasurement;
 
+/// The joint-space box a set of poses spans over the arm joints 1–3 (which place the
+/// wrist; the wrist joints turn the probe at every ball anyway), rad: the volume a
+/// calibration measured in. A model identified from poses in a narrow box extrapolates
+/// outside it — e.g. with axis 1 hardly moving, a tilt of the base and an offset of θ2
+/// move the TCP alike (crates/trical-core/tests/base_tilt_axis1.rs) — so accuracy
+/// inside and over the whole workspace are different numbers, both worth stating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmVolume {
+    /// Smallest q1, q2, q3, rad.
+    pub min: [f64; 3],
+    /// Largest q1, q2, q3, rad.
+    pub max: [f64; 3],
+}
+
+impl ArmVolume {
+    /// The box of `qs` (None for no poses).
+    pub fn of(qs: &[Joints]) -> Option<ArmVolume> {
+        let first = qs.first()?;
+        let mut v = ArmVolume {
+            min: [first[0], first[1], first[2]],
+            max: [first[0], first[1], first[2]],
+        };
+        for q in qs {
+            for k in 0..3 {
+                v.min[k] = v.min[k].min(q[k]);
+                v.max[k] = v.max[k].max(q[k]);
+            }
+        }
+        Some(v)
+    }
+
+    /// Whether `q`'s arm joints are inside the box.
+    pub fn contains(&self, q: &Joints) -> bool {
+        (0..3).all(|k| q[k] >= self.min[k] && q[k] <= self.max[k])
+    }
+}
+
 /// Statistics of a set of position errors, mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorStats {

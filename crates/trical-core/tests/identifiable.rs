@@ -346,17 +346,23 @@ fn ur_like_with_three_parallel_axes_has_27_geometric_plus_5_compliances() {
 }
 
 #[test]
-fn without_masses_no_compliance_is_seen() {
-    let mut m = kr6();
-    for j in &mut m.joints {
-        j.mass_kg = 0.0;
+fn without_link_masses_no_compliance_is_identified() {
+    // No link masses: the torques miss the arm's weight, so no compliance is a candidate
+    // — with the payload too (its torque alone would let c·τ absorb that weight).
+    for payload in [0.0, 6.0] {
+        let mut m = kr6();
+        for j in &mut m.joints {
+            j.mass_kg = 0.0;
+        }
+        m.payload.mass_kg = payload;
+        let s = compute(&m, MeasurementKind::Balls);
+        for n in ["c1", "c2", "c3", "c4", "c5", "c6"] {
+            let d = s.dropped.iter().find(|d| d.param.name() == n).unwrap();
+            assert_eq!(d.reason, DropReason::NoLinkMasses, "{n}");
+            assert!(d.explain().contains("no link masses"));
+        }
+        assert_eq!(s.kept.len(), 27, "payload {payload}");
     }
-    m.payload.mass_kg = 0.0;
-    let s = compute(&m, MeasurementKind::Balls);
-    for n in ["c1", "c2", "c3", "c4", "c5", "c6"] {
-        assert!(is_unseen(&s, n), "{n}");
-    }
-    assert_eq!(s.kept.len(), 27);
 }
 
 #[test]

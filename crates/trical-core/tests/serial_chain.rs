@@ -47,6 +47,8 @@ fn kr6_urdf() -> SerialChain {
 }
 
 /// A UR5e as its URDF gives it: three parallel axes, a non-spherical wrist, rpy origins.
+/// The URDF writes π/2 rounded to 1.570796327: kept, it is what β has to carry.
+#[allow(clippy::approx_constant)]
 fn ur5e_urdf() -> SerialChain {
     let rpy = |r: f64, p: f64, y: f64, xyz: [f64; 3]| {
         Frame::new(rot_z(y) * rot_y(p) * rot_x(r), Vector3::from(xyz))

@@ -15,6 +15,7 @@ pub mod campaign;
 pub mod campaign_identity;
 pub mod campaign_lock;
 pub mod cell;
+pub mod cell_new;
 pub mod centering;
 pub mod csv_table;
 pub mod devices;

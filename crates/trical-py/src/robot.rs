@@ -243,7 +243,7 @@ impl Robot {
 
     /// Like `ik`, with the configuration of each solution: a list of dicts
     /// `{"q_deg": ndarray (6,) degrees, "shoulder": "front"|"back", "elbow": "up"|"down",
-    /// "wrist": "noflip"|"flip"}`.
+    /// "wrist": "noflip"|"flip"}`; the flags are None for a chain in no analytic family.
     fn ik_solutions<'py>(
         &self,
         py: Python<'py>,
@@ -254,10 +254,12 @@ impl Robot {
             .map(|s| {
                 let d = PyDict::new(py);
                 d.set_item("q_deg", joints_to_deg(&s.q).into_pyarray(py))?;
+                // A chain in no analytic family has no configuration flags: None.
                 let (sh, el, wr) = config_strs(&s.config);
-                d.set_item("shoulder", sh)?;
-                d.set_item("elbow", el)?;
-                d.set_item("wrist", wr)?;
+                let flag = |v: &'static str| s.has_config.then_some(v);
+                d.set_item("shoulder", flag(sh))?;
+                d.set_item("elbow", flag(el))?;
+                d.set_item("wrist", flag(wr))?;
                 Ok(d)
             })
             .collect()
