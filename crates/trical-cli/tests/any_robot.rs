@@ -140,9 +140,11 @@ fn a_proposed_cell_plans_and_does_not_overwrite() {
     );
 }
 
-/// calibrated / floor of `demo --robot MODEL --seed SEED` (the floor: the true robot's own
-/// error on the same validation points, from the unmodelled errors and tracker noise).
-fn demo_ratio(model: &str, seed: u64) -> (f64, f64) {
+/// Of `demo --robot MODEL --seed SEED`: calibrated / floor over the whole workspace,
+/// nominal / calibrated, and calibrated / floor inside the calibrated arm volume (the
+/// floor: the true robot's own error on the same validation points, from the unmodelled
+/// errors and tracker noise).
+fn demo_ratio(model: &str, seed: u64) -> (f64, f64, f64) {
     let dir = tempfile::tempdir().unwrap();
     let (code, out, err) = trical(&[
         "--json",
@@ -157,21 +159,108 @@ fn demo_ratio(model: &str, seed: u64) -> (f64, f64) {
     assert_eq!(code, 0, "{model} seed {seed}: {err}");
     let v = &json(&out)["validation"];
     let f = |k: &str| v[k]["mean"].as_f64().unwrap();
-    (f("calibrated") / f("floor"), f("nominal") / f("calibrated"))
+    let i = |k: &str| v["in_volume"][k]["mean"].as_f64().unwrap();
+    (
+        f("calibrated") / f("floor"),
+        f("nominal") / f("calibrated"),
+        i("calibrated") / i("floor"),
+    )
+}
+
+fn mean(r: &[(f64, f64, f64)], k: usize) -> f64 {
+    r.iter().map(|x| [x.0, x.1, x.2][k]).sum::<f64>() / r.len() as f64
+}
+
+fn ratios(model: &str, seeds: &[u64]) -> Vec<(f64, f64, f64)> {
+    seeds.iter().map(|&k| demo_ratio(model, k)).collect()
 }
 
 #[test]
 fn a_ur_calibrates_to_within_one_and_a_half_times_the_floor() {
     // Embedded library model, found by its data path from any folder.
-    let seeds = [1, 2, 3];
-    let r: Vec<(f64, f64)> = seeds
-        .iter()
-        .map(|&k| demo_ratio("data/robots/ur5e.toml", k))
-        .collect();
-    let mean = r.iter().map(|x| x.0).sum::<f64>() / r.len() as f64;
+    let r = ratios("data/robots/ur5e.toml", &[1, 2, 3]);
     assert!(
-        mean <= 1.5,
-        "UR5e calibrated / floor over seeds {seeds:?}: {r:?}"
+        mean(&r, 0) <= 1.5,
+        "UR5e calibrated / floor, seeds 1-3: {r:?}"
     );
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
+}
+
+#[test]
+fn a_fanuc_calibrates_to_within_one_and_a_half_times_the_floor() {
+    let r = ratios("data/robots/fanuc-lrmate200id.toml", &[1, 2, 3]);
+    assert!(
+        mean(&r, 0) <= 1.5,
+        "LR Mate 200iD calibrated / floor, seeds 1-3: {r:?}"
+    );
+    assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
+}
+
+#[test]
+fn an_abb_calibrates_to_the_floor_inside_its_calibrated_volume_only() {
+    // The IRB 2400 reaches the artifact with q1 within ±45°: inside that volume TriCal is
+    // at the floor, over the whole workspace it extrapolates (README, `demo --robot`).
+    let r = ratios("data/robots/abb-irb2400.toml", &[1, 2]);
+    assert!(
+        mean(&r, 2) <= 1.5,
+        "IRB 2400 inside the calibrated volume: {r:?}"
+    );
+    assert!(mean(&r, 0) > mean(&r, 2), "{r:?}");
+    // Seed 3: a nominal approach misses the ball; the campaign stops, says so and keeps
+    // what it measured.
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, err) = trical(&[
+        "demo",
+        "--robot",
+        "data/robots/abb-irb2400.toml",
+        "--seed",
+        "3",
+        "--out",
+        s(dir.path()),
+    ]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("not touching the ball") && err.contains("poses are recorded"),
+        "{err}"
+    );
+    assert!(dir.path().join("measurements.csv").exists());
+}
+
+/// ZYX angles (degrees) of a 4×4 pose matrix as `trical fk --json` gives it.
+fn pose_arg(m: &serde_json::Value) -> String {
+    let r = |i: usize, j: usize| m[i][j].as_f64().unwrap();
+    let alpha = r(1, 0).atan2(r(0, 0)).to_degrees();
+    let beta = (-r(2, 0)).atan2(r(0, 0).hypot(r(1, 0))).to_degrees();
+    let gamma = r(2, 1).atan2(r(2, 2)).to_degrees();
+    format!("{},{},{},{alpha},{beta},{gamma}", r(0, 3), r(1, 3), r(2, 3))
+}
+
+#[test]
+fn ik_of_a_ur_through_the_cli_finds_the_joints_that_made_the_pose() {
+    let robot = data("robots/ur5e.toml");
+    let q = "20,-70,60,-40,35,15";
+    let (code, out, err) = trical(&["--json", "fk", "--robot", s(&robot), "--q", q]);
+    assert_eq!(code, 0, "{err}");
+    let pose = pose_arg(&json(&out)["pose"]);
+    let (code, out, err) = trical(&["--json", "ik", "--robot", s(&robot), "--pose", &pose]);
+    assert_eq!(code, 0, "{err}");
+    let want: Vec<f64> = q.split(',').map(|x| x.parse().unwrap()).collect();
+    let found = out.lines().map(json).any(|l| {
+        let g: Vec<f64> = l["q_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        g.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-6)
+    });
+    assert!(found, "{out}");
+    assert!(
+        out.lines().count() >= 4,
+        "a UR pose has several configurations: {out}"
+    );
+    assert!(
+        out.lines().all(|l| json(l)["shoulder"] != "n/a"),
+        "the UR is a family: {out}"
+    );
 }
