@@ -27,15 +27,15 @@
 //!   its three indicators as in the thesis cell.
 
 use nalgebra::Vector3;
-use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
 
 use crate::artifact::Artifact;
-use crate::chain::{Chain, Joints, Workspace};
+use crate::chain::{Chain, Workspace};
 use crate::collision::{CapsuleSpec, CollisionModel};
 use crate::error::{CoreError, Result};
 use crate::frame::{Frame, rot_x};
-use crate::identifiable::{IdentifiableOptions, MeasurementKind, identifiable_parameters};
+use crate::identifiable::{
+    IdentifiableOptions, MeasurementKind, identifiable_parameters, random_poses,
+};
 use crate::model::{Payload, RobotModel};
 use crate::serial_chain::frame_spec;
 
@@ -261,17 +261,13 @@ pub fn horizontal_reach(robot: &RobotModel) -> f64 {
     m.base = Default::default();
     let chain = Chain::new(&m);
     let mut ws = Workspace::new();
-    let mut rng = StdRng::seed_from_u64(1);
-    let mut best = 0.0f64;
-    for _ in 0..REACH_SAMPLES {
-        let q: Joints = std::array::from_fn(|k| {
-            let l = chain.limits[k];
-            rng.random_range(l[0]..=l[1])
-        });
-        let p = chain.fk(&q, &mut ws).p;
-        best = best.max(p[0].hypot(p[1]));
-    }
-    best
+    random_poses(&m, REACH_SAMPLES, 1)
+        .iter()
+        .map(|q| {
+            let p = chain.fk(q, &mut ws).p;
+            p[0].hypot(p[1])
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The collision model of the module docs.

@@ -84,13 +84,8 @@ impl ErrorMagnitudes {
     pub fn for_robot(model: &RobotModel) -> ErrorMagnitudes {
         let chain = Chain::new(model);
         let mut ws = Workspace::new();
-        let mut rng = StdRng::seed_from_u64(1);
         let mut tau_max = 0.0f64;
-        for _ in 0..500 {
-            let q: Joints = std::array::from_fn(|k| {
-                let l = chain.limits[k];
-                rng.random_range(l[0]..=l[1])
-            });
+        for q in crate::identifiable::random_poses(model, 500, 1) {
             chain.fk(&q, &mut ws);
             tau_max = ws.tau.iter().fold(tau_max, |m, t| m.max(t.abs()));
         }
