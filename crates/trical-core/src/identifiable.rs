@@ -4,7 +4,7 @@
 //!
 //! # Method
 //!
-//! The identification Jacobian (the one [`crate::identify`] iterates on, from
+//! The identification Jacobian (the one [`crate::identify()`] iterates on, from
 //! [`Chain::point_jacobian`]) is built over a deterministic random pose set inside the
 //! joint limits, with the model's masses, payload and gravity, so that a compliance is
 //! seen exactly where gravity loads its joint. Its columns are scaled physically
