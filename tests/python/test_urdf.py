@@ -143,8 +143,9 @@ def test_export_round_trip(stem: str, tmp_path: Path, rng: np.random.Generator) 
 
 @requires_shared
 def test_missing_inertials_are_a_warning(tmp_path: Path) -> None:
-    with pytest.warns(UserWarning, match="no <inertial>"):
+    with pytest.warns(UserWarning) as record:
         trical.Robot.from_urdf(URDF_DIR / "kr6r700sixx.urdf")
+    assert any("no <inertial>" in str(w.message) for w in record), [str(w.message) for w in record]
 
 
 def test_a_malformed_urdf_names_the_file_and_line(tmp_path: Path) -> None:
