@@ -20,8 +20,9 @@
 //!   directions, near enough for the wrist to turn there.
 //! - **Collision model**: the table; each ball on a 6 mm stem from the table (an artifact
 //!   on riser blocks needs its blocks added as boxes); each link a capsule along the chord
-//!   from its frame's origin to the next frame's origin (stopped short where the next
-//!   link has no length, a spherical wrist), with a radius proportional to the
+//!   from its frame's origin to the next frame's origin (where the next link has no
+//!   length, a spherical wrist, cut back until the wrist bends to its joint limits clear
+//!   of it), with a radius proportional to the
 //!   reach ([`UPPER_ARM_RADIUS_PER_REACH`], [`WRIST_RADIUS_PER_REACH`]: the KR6's drawings
 //!   scaled); the base a column from the mounting plane to frame 1; the probe body and
 //!   its three indicators as in the thesis cell.
@@ -30,7 +31,7 @@ use nalgebra::Vector3;
 
 use crate::artifact::Artifact;
 use crate::chain::{Chain, Workspace};
-use crate::collision::{CapsuleSpec, CollisionModel};
+use crate::collision::{CapsuleSpec, CollisionModel, segment_distance_sq};
 use crate::error::{CoreError, Result};
 use crate::frame::{Frame, rot_x};
 use crate::identifiable::{
@@ -270,6 +271,54 @@ pub fn horizontal_reach(robot: &RobotModel) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Steps per joint of the grid over which [`wrist_clear_fraction`] bends the wrist.
+const WRIST_GRID: usize = 72;
+
+/// How much of link `i`'s chord (frame `i`, from its origin to `end`) its capsule may
+/// keep where link `i + 1` has no length (a spherical wrist): the largest fraction at
+/// which link `i + 2`'s capsule (its chord, frame `i + 2`) stays `lim` mm (both radii and
+/// the clearance) clear of it for every value of joints `i + 1` and `i + 2` inside their
+/// limits. A maker's joint limits let the wrist bend to them without touching its own
+/// forearm; a forearm capsule the wrist would hit inside its limits is an artefact of the
+/// capsule model (its length or radius), and rejects poses the real robot takes.
+fn wrist_clear_fraction(chain: &Chain, i: usize, end: Vector3<f64>, lim: f64) -> f64 {
+    let next_end = if i + 2 < 6 {
+        chain.links[i + 2].p
+    } else {
+        Vector3::zeros()
+    };
+    let grid = |k: usize| {
+        let [lo, hi] = chain.limits[k];
+        (0..=WRIST_GRID).map(move |s| lo + (hi - lo) * s as f64 / WRIST_GRID as f64)
+    };
+    // Link i + 2's chord in frame i at every grid point.
+    let mut chords = Vec::new();
+    for qa in grid(i) {
+        let fa = chain.links[i].transform(qa + chain.links[i].offset);
+        for qb in grid(i + 1) {
+            let f = fa * chain.links[i + 1].transform(qb + chain.links[i + 1].offset);
+            chords.push((
+                f.transform_point(&Vector3::zeros()),
+                f.transform_point(&next_end),
+            ));
+        }
+    }
+    let clear = |s: f64| {
+        chords
+            .iter()
+            .all(|(a, b)| segment_distance_sq(&Vector3::zeros(), &(end * s), a, b) >= lim * lim)
+    };
+    if clear(1.0) {
+        return 1.0;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if clear(mid) { lo = mid } else { hi = mid }
+    }
+    lo
+}
+
 /// The collision model of the module docs.
 fn collision_model(
     model: &RobotModel,
@@ -336,8 +385,9 @@ fn collision_model(
         let (r, end) = (radius_of(i), chain.links[i].p);
         // Where the next link has no length (a spherical wrist: frames 4 and 5 share an
         // origin), this capsule would touch link i+2's by construction, and they are
-        // checked against each other: stop it short of that link's capsule; the next
-        // link's sphere covers the gap.
+        // checked against each other: stop it short of that link's capsule wherever the
+        // wrist can bend inside its limits (`wrist_clear_fraction`); the next link's
+        // sphere covers the gap.
         let next_len = if i < 5 {
             chain.links[i + 1].p.norm()
         } else {
@@ -345,7 +395,7 @@ fn collision_model(
         };
         let trim = r + radius_of((i + 2).min(6)) + o.clearance_mm;
         let end = if next_len < trim && end.norm() > trim {
-            end * (1.0 - trim / end.norm())
+            end * wrist_clear_fraction(&chain, i, end, trim)
         } else {
             end
         };
@@ -371,5 +421,77 @@ fn collision_model(
         clearance_mm: o.clearance_mm,
         boxes: Vec::new(),
         capsules,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The wrist of a spherical-wrist robot bends to its limits without its wrist capsule
+    /// (link 5) touching the forearm capsule (link 3): checked on a finer grid than the
+    /// layout's own, from the capsules as written. The KR6 R900's A5 bends ±120° from
+    /// straight, past the 90° where the earlier rule (forearm capsule cut back just far
+    /// enough to clear a wrist at right angles) made it collide: that is checked too.
+    #[test]
+    fn wrist_bends_to_its_limits_clear_of_the_forearm() {
+        let robot =
+            RobotModel::from_toml_str(include_str!("../../../data/robots/kuka-kr6-r900-sixx.toml"))
+                .unwrap();
+        let artifact =
+            Artifact::from_toml_str(include_str!("../../../data/artifacts/thesis-4ball.toml"))
+                .unwrap();
+        let layout = propose_cell(&robot, &artifact, &LayoutOptions::default()).unwrap();
+        let cap = |name: &str| {
+            layout
+                .collision
+                .capsules
+                .iter()
+                .find(|c| c.name == name)
+                .unwrap()
+                .clone()
+        };
+        let (l3, l5) = (cap("link 3"), cap("link 5"));
+        let lim = l3.radius_mm + l5.radius_mm + layout.collision.clearance_mm;
+        let chain = Chain::new(&layout.model);
+        let mut ws = Workspace::new();
+        // The forearm capsule the earlier rule kept: its chord less both radii and the
+        // clearance.
+        let full = chain.links[3].p;
+        let old_end = full * (1.0 - lim / full.norm());
+        let (mut min_new, mut min_old) = (f64::INFINITY, f64::INFINITY);
+        let n = 101;
+        for a in 0..=n {
+            for b in 0..=n {
+                let at = |k: usize, s: usize| {
+                    let [lo, hi] = chain.limits[k];
+                    lo + (hi - lo) * s as f64 / n as f64
+                };
+                let q = [0.3, -1.2, 1.0, at(3, a), at(4, b), 0.5];
+                chain.fk(&q, &mut ws);
+                let f = &ws.frames;
+                let p = |k: usize, x: [f64; 3]| f[k].transform_point(&Vector3::from(x));
+                let (a5, b5) = (p(5, l5.from_mm), p(5, l5.to_mm));
+                let d = |to: Vector3<f64>| segment_distance_sq(&f[3].p, &to, &a5, &b5).sqrt();
+                min_new = min_new.min(d(p(3, l3.to_mm)));
+                min_old = min_old.min(d(f[3].transform_point(&old_end)));
+            }
+        }
+        assert_eq!(Vector3::from(l3.from_mm), Vector3::zeros());
+        assert!(
+            min_new >= lim - 0.5,
+            "wrist {min_new:.1} mm from the forearm, needs {lim:.1}"
+        );
+        assert!(
+            min_old < lim - 10.0,
+            "the earlier rule cleared too ({min_old:.1} mm)"
+        );
+        // Not cut back more than a bend of 120° needs: a straight forearm of length L
+        // clears a wrist bent ψ from straight by L·sin(180° − ψ).
+        let kept = full.norm() - Vector3::from(l3.to_mm).norm();
+        assert!(
+            kept < lim / 60f64.to_radians().sin() + 15.0,
+            "cut back {kept:.1} mm"
+        );
     }
 }
