@@ -155,9 +155,12 @@ fn robot_inputs(a: &DemoArgs, path: &std::path::Path) -> anyhow::Result<Inputs> 
     };
     let robot = robot_model(path)?;
     // The thesis artifact, resized to span the same share of this robot's reach as of
-    // the KR6's.
-    let factor =
-        horizontal_reach(&robot) / horizontal_reach(&parse(NOMINAL_TOML, "nominal model")?);
+    // the KR6's: both reaches to the flange (`robot`'s tool is its flange; the thesis
+    // model's is the probe's TCP, 120 mm further out, which would shrink the artifact
+    // by 13 % for the KR6 itself).
+    let mut thesis_kr6 = parse(NOMINAL_TOML, "nominal model")?;
+    thesis_kr6.tool = Default::default();
+    let factor = horizontal_reach(&robot) / horizontal_reach(&thesis_kr6);
     let artifact = scaled_artifact(&Artifact::from_toml_str(ARTIFACT_TOML)?, factor)?;
     let layout = propose_cell(&robot, &artifact, &LayoutOptions::default())?;
     let nominal = layout.model;

@@ -175,6 +175,42 @@ fn ratios(model: &str, seeds: &[u64]) -> Vec<(f64, f64, f64)> {
     seeds.iter().map(|&k| demo_ratio(model, k)).collect()
 }
 
+/// The thesis' KR6 from its URDF in a proposed cell: the URDF has the hand model's link
+/// lengths, so the thesis artifact is used unscaled (reach ratio 1, flange to flange), and
+/// every seed plans 20 poses per ball (the forearm capsule once rejected the wrist bent
+/// past 90°, well inside A5's ±120°, and with it most probe poses: seeds 1 and 2 failed).
+#[test]
+fn the_thesis_kr6_from_its_urdf_gets_the_thesis_artifact_and_calibrates() {
+    let Some(urdf) = shared_urdf("kr6r700sixx") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("kr6.toml");
+    let (code, _, err) = trical(&["model", "import", s(&urdf), "--out", s(&model)]);
+    assert_eq!(code, 0, "{err}");
+    let out = dir.path().join("demo");
+    let (code, _, err) = trical(&[
+        "demo",
+        "--robot",
+        s(&model),
+        "--seed",
+        "1",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let campaign: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap()).unwrap();
+    let name = campaign["artifact"].as_str().unwrap();
+    assert!(name.ends_with("(scaled ×1.000)"), "{name}");
+    let r = ratios(s(&model), &[1, 2, 3]);
+    assert!(
+        mean(&r, 0) <= 2.0,
+        "KR6 calibrated / floor, seeds 1-3: {r:?}"
+    );
+    assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
+}
+
 // The issue asks for 1.5× the floor. Measured over seeds 1–8: UR5e 1.53, LR Mate 200iD
 // 1.60 on average, half the seeds above 1.5 (README, `demo --robot`). These tests hold the
 // measured state — within twice the floor, a large improvement — not the goal.
