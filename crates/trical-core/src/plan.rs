@@ -147,9 +147,14 @@ fn singular(chain: &Chain, q: &Joints, ws: &mut Workspace, o: &PlanOptions) -> b
     }
     chain.fk(q, ws);
     let f = &ws.frames;
-    // Elbow: angle between upper arm (joint 2 → joint 3) and forearm (joint 3 → wrist centre).
-    let u = (f[3].p - f[2].p).normalize();
-    let v = (f[4].p - f[3].p).normalize();
+    // Elbow: angle between upper arm (joint 2 → joint 3) and forearm (joint 3 → wrist
+    // centre), both seen along axis 3 — an offset along the axis (a UR's forearm is 133 mm
+    // to the side of its upper arm, which alone makes an 18° angle) does not keep the arm
+    // away from stretched, where the elbow-up and elbow-down solutions meet.
+    let z3 = f[3].r.column(2).into_owned();
+    let in_plane = |w: Vector3<f64>| (w - z3 * w.dot(&z3)).normalize();
+    let u = in_plane(f[3].p - f[2].p);
+    let v = in_plane(f[4].p - f[3].p);
     if u.cross(&v).norm() < o.elbow_min_deg.to_radians().sin() {
         return true;
     }
@@ -477,4 +482,28 @@ pub fn point_pool(model: &RobotModel, qs: &[Joints], params: &[ParamId]) -> Pool
         })
         .collect();
     pool_blocks(model, &cands, params, 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A UR's elbow is stretched at q3 = 0 (its URDF's zero pose: upper arm and forearm
+    /// in line), but its forearm sits 133 mm along the joint axes beside the upper arm:
+    /// the elbow check sees the arm along axis 3, so a pose 2° from stretched is singular
+    /// and one 30° from it is not (the wrist bent 60°, the wrist centre far from axis 1).
+    #[test]
+    fn a_ur_elbow_near_stretched_is_singular_despite_its_lateral_offset() {
+        let m = RobotModel::from_toml_str(include_str!("../../../data/robots/ur5e.toml")).unwrap();
+        let chain = Chain::new(&m);
+        let mut ws = Workspace::new();
+        let o = PlanOptions::default();
+        let q = |q3: f64| [0.0, -30.0, q3, -60.0, 60.0, 0.0].map(f64::to_radians);
+        for q3 in [2.0, -2.0, 9.0] {
+            assert!(singular(&chain, &q(q3), &mut ws, &o), "q3 = {q3}°");
+        }
+        for q3 in [30.0, -30.0, 11.0] {
+            assert!(!singular(&chain, &q(q3), &mut ws, &o), "q3 = {q3}°");
+        }
+    }
 }
