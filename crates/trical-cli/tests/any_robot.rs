@@ -211,9 +211,9 @@ fn the_thesis_kr6_from_its_urdf_gets_the_thesis_artifact_and_calibrates() {
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
 }
 
-// The issue asks for 1.5× the floor. Measured over seeds 1–8: UR5e 1.53, LR Mate 200iD
-// 1.60 on average, half the seeds above 1.5 (README, `demo --robot`). These tests hold the
-// measured state — within twice the floor, a large improvement — not the goal.
+// The issue asks for 1.5× the floor. Measured over seeds 1–8: UR5e 1.32, LR Mate 200iD
+// 1.30 on average, single seeds 1.05–1.58 (`demo --robot`). These tests hold a margin for
+// the seed-to-seed spread — within twice the floor, a large improvement — not the goal.
 #[test]
 fn a_ur_calibrates_to_within_twice_the_floor() {
     // Embedded library model, found by its data path from any folder.
