@@ -211,25 +211,25 @@ fn the_thesis_kr6_from_its_urdf_gets_the_thesis_artifact_and_calibrates() {
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
 }
 
-// The issue asks for 1.5× the floor. Measured over seeds 1–8: UR5e 1.32, LR Mate 200iD
-// 1.30 on average, single seeds 1.05–1.58 (`demo --robot`). These tests hold a margin for
-// the seed-to-seed spread — within twice the floor, a large improvement — not the goal.
+// The issue's bar: within 1.5× the floor. Measured over seeds 1–8: UR5e 1.32, LR Mate
+// 200iD 1.30 on average, single seeds 1.05–1.58 (README, `demo --robot`); here the mean of
+// seeds 1–3.
 #[test]
-fn a_ur_calibrates_to_within_twice_the_floor() {
+fn a_ur_calibrates_to_within_one_and_a_half_times_the_floor() {
     // Embedded library model, found by its data path from any folder.
     let r = ratios("data/robots/ur5e.toml", &[1, 2, 3]);
     assert!(
-        mean(&r, 0) <= 2.0,
+        mean(&r, 0) <= 1.5,
         "UR5e calibrated / floor, seeds 1-3: {r:?}"
     );
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
 }
 
 #[test]
-fn a_fanuc_calibrates_to_within_twice_the_floor() {
+fn a_fanuc_calibrates_to_within_one_and_a_half_times_the_floor() {
     let r = ratios("data/robots/fanuc-lrmate200id.toml", &[1, 2, 3]);
     assert!(
-        mean(&r, 0) <= 2.0,
+        mean(&r, 0) <= 1.5,
         "LR Mate 200iD calibrated / floor, seeds 1-3: {r:?}"
     );
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
