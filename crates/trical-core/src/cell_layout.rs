@@ -428,6 +428,25 @@ fn collision_model(
 mod tests {
     use super::*;
 
+    /// The probe's shapes are the thesis cell's (data/cells/thesis-cell.toml, frames 6 and
+    /// 7 in the KR6's F6): one probe, written twice, kept the same by this test.
+    #[test]
+    fn the_probe_shapes_are_the_thesis_cells() {
+        let cell: toml::Table =
+            toml::from_str(include_str!("../../../data/cells/thesis-cell.toml")).unwrap();
+        let collision: CollisionModel = cell["collision"].clone().try_into().unwrap();
+        let thesis: Vec<_> = collision.capsules.iter().filter(|c| c.frame >= 6).collect();
+        assert_eq!(thesis.len(), PROBE_SHAPES.len());
+        for (c, (_, frame, from, to, r)) in thesis.iter().zip(PROBE_SHAPES) {
+            assert_eq!(
+                (c.frame, c.from_mm, c.to_mm, c.radius_mm),
+                (frame, from, to, r),
+                "{}",
+                c.name
+            );
+        }
+    }
+
     /// The wrist of a spherical-wrist robot bends to its limits without its wrist capsule
     /// (link 5) touching the forearm capsule (link 3): checked on a finer grid than the
     /// layout's own, from the capsules as written. The KR6 R900's A5 bends ±120° from
