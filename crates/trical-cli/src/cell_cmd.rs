@@ -51,12 +51,7 @@ pub fn run(c: &CellCmd, json: bool) -> anyhow::Result<()> {
         ..LayoutOptions::default()
     };
     let cell = new_cell(&robot, &artifact, &a.out, &o, a.force)?;
-    let short: Vec<u32> = cell
-        .candidates
-        .iter()
-        .filter(|(_, n)| *n < cell.per_ball)
-        .map(|(id, _)| *id)
-        .collect();
+    let short = cell.short_balls();
     if !short.is_empty() {
         log::warn!(
             "balls {short:?} have fewer than {} candidate probe poses: move the artifact (--reach-fraction) or simplify the collision model",

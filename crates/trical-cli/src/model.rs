@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde_json::json;
 use trical_io::files::{read_robot, write_atomic};
-use trical_io::urdf::{ImportOptions, model_to_urdf, read_urdf};
+use trical_io::urdf::{ImportOptions, compliance_left_out, model_to_urdf, read_urdf};
 
 /// `trical model …`.
 #[derive(Debug, clap::Subcommand)]
@@ -101,7 +101,7 @@ fn export(a: &ExportArgs, json: bool) -> anyhow::Result<()> {
     let model = read_robot(&a.model)?;
     write_atomic(&a.urdf, model_to_urdf(&model).as_bytes())
         .with_context(|| format!("exporting {}", a.model.display()))?;
-    let compliant = model.joints.iter().any(|j| j.compliance_deg_per_nm != 0.0);
+    let compliant = compliance_left_out(&model);
     if compliant {
         log::warn!(
             "the joint compliances have no URDF form: the URDF is the rigid geometry (its header says so)"

@@ -37,8 +37,7 @@ use crate::frame::{Frame, rot_x};
 use crate::identifiable::{
     IdentifiableOptions, MeasurementKind, identifiable_parameters, random_poses,
 };
-use crate::model::{Payload, RobotModel};
-use crate::serial_chain::frame_spec;
+use crate::model::{FrameSpec, Payload, RobotModel};
 
 /// The probe's mass on the flange, kg (TriCal without extra weights).
 pub const PROBE_PAYLOAD_KG: f64 = 2.0;
@@ -166,7 +165,7 @@ pub fn propose_cell(
     o.validate()?;
     robot.validate()?;
     artifact.validate()?;
-    let flange = Frame::from_xyz_zyx(robot.tool.xyz_mm, robot.tool.zyx_deg.map(f64::to_radians));
+    let flange = robot.tool.frame();
     // The thesis' F6 (z toward the wrist) is the flange turned half a turn about x.
     let probe_frame = flange * Frame::rotation(rot_x(std::f64::consts::PI));
     let reach_mm = horizontal_reach(robot);
@@ -185,11 +184,11 @@ pub fn propose_cell(
         .fold(Vector3::zeros(), |s, b| s + Vector3::from(b.xyz_mm))
         / n;
     let placement = Frame::translation(centre[0] - o.reach_fraction * reach_mm, centre[1], table_z);
-    let mounting = Frame::from_xyz_zyx(robot.base.xyz_mm, robot.base.zyx_deg.map(f64::to_radians));
+    let mounting = robot.base.frame();
     let mut model = robot.clone();
-    model.base = frame_spec(&(placement * mounting));
+    model.base = FrameSpec::of_frame(&(placement * mounting));
     let [tx, ty, tz] = PROBE_TCP_F6;
-    model.tool = frame_spec(&(probe_frame * Frame::translation(tx, ty, tz)));
+    model.tool = FrameSpec::of_frame(&(probe_frame * Frame::translation(tx, ty, tz)));
     let com = probe_frame.transform_point(&Vector3::from(PROBE_COM_F6));
     model.payload = Payload {
         mass_kg: o.payload_kg,

@@ -181,13 +181,12 @@ impl Chain {
             link
         });
         let zyx = |f: &crate::model::FrameSpec| f.zyx_deg.map(f64::to_radians);
-        let frame = |f: &crate::model::FrameSpec| Frame::from_xyz_zyx(f.xyz_mm, zyx(f));
         let up = Vector3::from(model.gravity.world_up);
         let up = up / up.norm();
         Chain {
             links,
-            base: frame(&model.base),
-            tool: frame(&model.tool),
+            base: model.base.frame(),
+            tool: model.tool.frame(),
             base_zyx: zyx(&model.base),
             tool_zyx: zyx(&model.tool),
             payload_mass: model.payload.mass_kg,

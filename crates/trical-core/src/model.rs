@@ -112,6 +112,10 @@ pub struct Joint {
     pub max_speed_deg_s: Option<f64>,
 }
 
+/// Values smaller than this (mm or degrees) in a model computed from frames (an import,
+/// a placed cell) are rounding residue and are written as 0.
+pub const ROUNDING_RESIDUE: f64 = 1e-12;
+
 /// A frame given as `Tr(x, y, z) Rz(alpha) Ry(beta) Rx(gamma)` (thesis eq. 3.5).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -120,6 +124,24 @@ pub struct FrameSpec {
     pub xyz_mm: [f64; 3],
     /// ZYX angles (alpha, beta, gamma), degrees.
     pub zyx_deg: [f64; 3],
+}
+
+impl FrameSpec {
+    /// The frame it describes (mm, rad inside).
+    pub fn frame(&self) -> crate::frame::Frame {
+        crate::frame::Frame::from_xyz_zyx(self.xyz_mm, self.zyx_deg.map(f64::to_radians))
+    }
+
+    /// The spec of a frame, the inverse of [`FrameSpec::frame`]; values below
+    /// [`ROUNDING_RESIDUE`] are written as 0 so that files read cleanly.
+    pub fn of_frame(f: &crate::frame::Frame) -> FrameSpec {
+        let tidy = |x: f64| if x.abs() < ROUNDING_RESIDUE { 0.0 } else { x };
+        let zyx = f.zyx();
+        FrameSpec {
+            xyz_mm: [tidy(f.p[0]), tidy(f.p[1]), tidy(f.p[2])],
+            zyx_deg: zyx.map(|a| tidy(a.to_degrees())),
+        }
+    }
 }
 
 /// What the flange carries while measuring.

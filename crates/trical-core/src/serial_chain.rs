@@ -27,7 +27,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{CoreError, ModelKind, Result};
 use crate::frame::{Frame, rot_x, rot_y, rot_z};
-use crate::model::{FrameSpec, Gravity, Joint, Payload, RobotModel};
+use crate::model::{FrameSpec, Gravity, Joint, Payload, ROUNDING_RESIDUE, RobotModel};
 
 /// Consecutive axes closer to parallel than this (degrees) are related by Hayati's β
 /// instead of a common normal. 1° keeps every nominally parallel pair of the shipped
@@ -38,9 +38,6 @@ pub const PARALLEL_AXES_DEG: f64 = 1.0;
 /// Below this many mm two axes count as intersecting (the common normal has no length to
 /// orient it by); far below any machining tolerance, far above rounding.
 const INTERSECT_MM: f64 = 1e-9;
-
-/// Values smaller than this (mm or degrees) are rounding residue and written as 0.
-const ROUNDING: f64 = 1e-12;
 
 /// One actuated revolute joint of a [`SerialChain`].
 #[derive(Debug, Clone, PartialEq)]
@@ -243,8 +240,8 @@ impl SerialChain {
         RobotModel {
             name: self.name.clone(),
             joints,
-            base: frame_spec(frame0),
-            tool: frame_spec(&(frames[5].inverse() * *tip)),
+            base: FrameSpec::of_frame(frame0),
+            tool: FrameSpec::of_frame(&(frames[5].inverse() * *tip)),
             payload: Payload::default(),
             gravity: Gravity::default(),
             identify: None,
@@ -272,7 +269,7 @@ impl SerialChain {
     /// conversion's own frame choices (an imported one).
     pub fn of_model(model: &RobotModel) -> SerialChain {
         let origins = urdf_joint_origins(model);
-        let base = Frame::from_xyz_zyx(model.base.xyz_mm, model.base.zyx_deg.map(f64::to_radians));
+        let base = model.base.frame();
         let joints = origins
             .iter()
             .zip(&model.joints)
@@ -290,21 +287,8 @@ impl SerialChain {
         SerialChain {
             name: model.name.clone(),
             joints,
-            tip: Frame::from_xyz_zyx(model.tool.xyz_mm, model.tool.zyx_deg.map(f64::to_radians)),
+            tip: model.tool.frame(),
         }
-    }
-}
-
-/// A frame spec (mm, ZYX degrees) of a frame.
-pub fn frame_spec(f: &Frame) -> FrameSpec {
-    let zyx = f.zyx();
-    FrameSpec {
-        xyz_mm: [tidy(f.p[0]), tidy(f.p[1]), tidy(f.p[2])],
-        zyx_deg: [
-            tidy(zyx[0].to_degrees()),
-            tidy(zyx[1].to_degrees()),
-            tidy(zyx[2].to_degrees()),
-        ],
     }
 }
 
@@ -463,7 +447,7 @@ fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(*axis), angle).into_inner()
 }
 
-/// `x`, with rounding residue below [`ROUNDING`] written as 0.
+/// `x`, with rounding residue below [`ROUNDING_RESIDUE`] written as 0.
 fn tidy(x: f64) -> f64 {
-    if x.abs() < ROUNDING { 0.0 } else { x }
+    if x.abs() < ROUNDING_RESIDUE { 0.0 } else { x }
 }

@@ -30,6 +30,18 @@ pub struct NewCell {
     pub files: Vec<PathBuf>,
 }
 
+impl NewCell {
+    /// The balls with fewer candidate probe poses than a default plan takes: the cell
+    /// cannot be planned as it stands until the artifact moves or the shapes shrink.
+    pub fn short_balls(&self) -> Vec<u32> {
+        self.candidates
+            .iter()
+            .filter(|(_, n)| *n < self.per_ball)
+            .map(|(id, _)| *id)
+            .collect()
+    }
+}
+
 /// Why a cell could not be proposed or written.
 #[derive(Debug, thiserror::Error)]
 pub enum NewCellError {

@@ -556,6 +556,12 @@ impl Tree {
     }
 }
 
+/// Whether [`model_to_urdf`] leaves something of `model` out: joint compliance, which URDF
+/// cannot express (the file's header gives the values).
+pub fn compliance_left_out(model: &RobotModel) -> bool {
+    model.joints.iter().any(|j| j.compliance_deg_per_nm != 0.0)
+}
+
 /// The model as a URDF: root `world`, the base frame as a fixed joint to `base_link`
 /// (frame 0), `link_1..link_6` (the MDH frames, so their inertials are the model's
 /// masses and centres of mass), `flange` (frame 6) and `tcp` (the tool frame) as fixed
@@ -585,7 +591,7 @@ pub fn model_to_urdf(model: &RobotModel) -> String {
     );
     let _ = writeln!(s, "<robot name=\"{}\">", xml_escape(&model.name));
     let _ = writeln!(s, "  <link name=\"world\"/>\n  <link name=\"base_link\"/>");
-    let base = Frame::from_xyz_zyx(model.base.xyz_mm, model.base.zyx_deg.map(f64::to_radians));
+    let base = model.base.frame();
     fixed_joint(&mut s, "world-base_link", "world", "base_link", &base);
     let origins = urdf_joint_origins(model);
     for (i, (j, o)) in model.joints.iter().zip(&origins).enumerate() {
@@ -622,7 +628,7 @@ pub fn model_to_urdf(model: &RobotModel) -> String {
         "flange",
         &Frame::IDENTITY,
     );
-    let tool = Frame::from_xyz_zyx(model.tool.xyz_mm, model.tool.zyx_deg.map(f64::to_radians));
+    let tool = model.tool.frame();
     fixed_joint(&mut s, "flange-tcp", "flange", "tcp", &tool);
     s.push_str("</robot>\n");
     s
