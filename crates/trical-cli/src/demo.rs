@@ -22,6 +22,7 @@ use trical_core::observation::{
 };
 use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::sim::{self, Unmodelled};
+use trical_io::thesis::Levers;
 use trical_core::validate::{ArmVolume, ErrorStats, position_errors, stats};
 use trical_core::{
     Artifact, Chain, Identification, IdentifyOptions, Joints, ParamId, RobotModel, Workspace,
@@ -74,6 +75,54 @@ pub struct DemoArgs {
     /// and write OUT/thesis-errors.toml instead of running the protocol.
     #[arg(long, requires = "thesis")]
     pub fit: bool,
+    /// With --thesis: the TriCal protocol — the thesis' (80 O1 poses, 31 parameters) or
+    /// trical's (the same campaign, plus the joints' transmission errors where
+    /// cross-validation accepts them).
+    #[arg(long, value_enum, default_value_t = ProtocolArg::Thesis, requires = "thesis")]
+    pub protocol: ProtocolArg,
+    /// With --thesis: the thesis' protocol with only these of trical's levers (to measure
+    /// each alone; BENCHMARKS.md): plan-harmonics, identify-harmonics, accept.
+    #[arg(long, value_enum, value_delimiter = ',', requires = "thesis", conflicts_with = "protocol")]
+    pub levers: Option<Vec<LeverArg>>,
+}
+
+/// `--protocol`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ProtocolArg {
+    /// The thesis' TriCal protocol.
+    Thesis,
+    /// trical's TriCal protocol: every lever.
+    Trical,
+}
+
+/// `--levers`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LeverArg {
+    /// DETMAX over the transmission-error terms too.
+    PlanHarmonics,
+    /// Identify the transmission-error terms cross-validation accepts.
+    IdentifyHarmonics,
+    /// Accept-residual centring.
+    Accept,
+}
+
+impl DemoArgs {
+    /// The protocol's levers from `--protocol` / `--levers`.
+    pub fn levers(&self) -> Levers {
+        let Some(on) = &self.levers else {
+            return match self.protocol {
+                ProtocolArg::Thesis => Levers::default(),
+                ProtocolArg::Trical => Levers::TRICAL,
+            };
+        };
+        Levers {
+            plan_harmonics: on.contains(&LeverArg::PlanHarmonics),
+            identify_harmonics: on.contains(&LeverArg::IdentifyHarmonics),
+            accept_below_mm: on
+                .contains(&LeverArg::Accept)
+                .then_some(trical_io::thesis::TRICAL_ACCEPT_BELOW_MM),
+        }
+    }
 }
 
 fn parse(text: &str, what: &str) -> anyhow::Result<RobotModel> {

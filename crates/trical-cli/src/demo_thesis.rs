@@ -6,6 +6,7 @@
 use std::fmt::Write as _;
 
 use trical_core::predict::Prediction;
+use trical_core::term_selection::TermSelection;
 use trical_core::validate::ErrorStats;
 use trical_io::thesis::{self, ThesisCell, ThesisOptions, ThesisRun, ThesisTexts};
 
@@ -67,6 +68,17 @@ fn prediction_json(p: &Prediction) -> serde_json::Value {
         "n": p.n_validation,
         "band": {"mean": [p.band.mean_lo, p.band.mean_hi], "max": [p.band.max_lo, p.band.max_hi]},
         "method": p.method,
+    })
+}
+
+/// The transmission-error terms trical's protocol accepted.
+fn selection_json(s: &TermSelection) -> serde_json::Value {
+    serde_json::json!({
+        "folds": s.folds,
+        "accepted": s.accepted().iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "steps": s.steps.iter().map(|st| serde_json::json!({
+            "added": st.added, "parameters": st.parameters, "cv_rms_mm": st.cv_rms_mm,
+        })).collect::<Vec<_>>(),
     })
 }
 
@@ -169,6 +181,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out)?;
     let o = ThesisOptions {
         seed: a.seed,
+        levers: a.levers(),
         ..ThesisOptions::default()
     };
     if a.fit {
@@ -188,9 +201,10 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         return crate::output::text(&out);
     }
     let tr = &r.tracker;
-    crate::output::finite_json_line(&serde_json::json!({
-        "protocol": "thesis",
+    let mut v = serde_json::json!({
+        "protocol": o.levers.name(),
         "seed": a.seed,
+        "ratio_to_tracker": r.trical_stats.mean / tr.tracker.mean,
         "validation": {
             "nominal": stats_json(&tr.nominal),
             "trical": stats_json(&r.trical_stats),
@@ -209,7 +223,11 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             "trical": {"mean": t.trical.mean, "max": t.trical.max, "std": t.trical.std},
             "tracker": {"mean": t.laser_tracker.mean, "max": t.laser_tracker.max, "std": t.laser_tracker.std},
         },
-    }))
+    });
+    if let Some(sel) = &r.selection {
+        v["selection"] = selection_json(sel);
+    }
+    crate::output::finite_json_line(&v)
 }
 
 /// `--fit`: refit the scale on the tracker row and write `thesis-errors.toml` (scale and

@@ -13,6 +13,7 @@ use anyhow::bail;
 use trical_core::IdentifyOptions;
 use trical_core::Joints;
 use trical_core::observation::{DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM};
+use trical_core::term_selection::CvOptions;
 use trical_core::predict::{DEFAULT_DRAWS, Prediction, predict_from_fit};
 use trical_io::calibration::{self, Calibration, CalibrationError, Inputs};
 
@@ -91,6 +92,14 @@ pub struct Settings {
     /// --truncate, the direction is dropped).
     #[arg(long, value_name = "MM", default_value_t = 1.0)]
     max_std_mm: f64,
+    /// Also identify the joints' transmission errors (once- and twice-per-turn terms,
+    /// `theta<i>_sin1..cos2`) that cross-validation on held-out poses accepts (the report
+    /// gives the selection).
+    #[arg(long)]
+    harmonics: bool,
+    /// Folds of that cross-validation.
+    #[arg(long, value_name = "K", default_value_t = CvOptions::default().folds, requires = "harmonics")]
+    cv_folds: usize,
 }
 
 impl Settings {
@@ -112,6 +121,10 @@ impl Settings {
                 truncate: self.truncate,
                 ..IdentifyOptions::default()
             },
+            harmonics: self.harmonics.then_some(CvOptions {
+                folds: self.cv_folds,
+                ..CvOptions::default()
+            }),
         })
     }
 }

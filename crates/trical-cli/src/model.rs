@@ -9,7 +9,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde_json::json;
 use trical_io::files::{read_robot, write_atomic};
-use trical_io::urdf::{ImportOptions, compliance_left_out, model_to_urdf, read_urdf};
+use trical_io::urdf::{
+    ImportOptions, compliance_left_out, harmonics_left_out, model_to_urdf, read_urdf,
+};
 
 /// `trical model …`.
 #[derive(Debug, clap::Subcommand)]
@@ -107,11 +109,18 @@ fn export(a: &ExportArgs, json: bool) -> anyhow::Result<()> {
             "the joint compliances have no URDF form: the URDF is the rigid geometry (its header says so)"
         );
     }
+    let harmonic = harmonics_left_out(&model);
+    if harmonic {
+        log::warn!(
+            "the joints' transmission errors have no URDF form: the URDF's FK is the model's without them (its header gives them)"
+        );
+    }
     if json {
         return crate::output::json_line(&json!({
             "urdf": a.urdf.display().to_string(),
             "name": model.name,
             "compliance_left_out": compliant,
+            "harmonics_left_out": harmonic,
         }));
     }
     crate::output::text(&format!("wrote {} ({})\n", a.urdf.display(), model.name))

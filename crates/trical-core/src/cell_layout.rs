@@ -293,9 +293,9 @@ fn wrist_clear_fraction(chain: &Chain, i: usize, end: Vector3<f64>, lim: f64) ->
     // Link i + 2's chord in frame i at every grid point.
     let mut chords = Vec::new();
     for qa in grid(i) {
-        let fa = chain.links[i].transform(qa + chain.links[i].offset);
+        let fa = chain.links[i].transform(chain.links[i].joint_angle(qa));
         for qb in grid(i + 1) {
-            let f = fa * chain.links[i + 1].transform(qb + chain.links[i + 1].offset);
+            let f = fa * chain.links[i + 1].transform(chain.links[i + 1].joint_angle(qb));
             chords.push((
                 f.transform_point(&Vector3::zeros()),
                 f.transform_point(&next_end),

@@ -28,6 +28,8 @@ pub struct Link {
     pub offset: f64,
     /// Compliance, rad per N·m.
     pub compliance: f64,
+    /// Transmission error `[s1, c1, s2, c2]`, rad (see [`Link::joint_angle`]).
+    pub harmonics: [f64; 4],
     /// α_{i-1}, rad.
     pub alpha: f64,
     /// a_{i-1}, mm.
@@ -51,6 +53,7 @@ impl Link {
             p: Vector3::new(a, 0.0, 0.0) + r_ab.column(2) * d,
             offset: 0.0,
             compliance: 0.0,
+            harmonics: [0.0; 4],
             alpha,
             a,
             beta,
@@ -72,6 +75,57 @@ impl Link {
             r: Matrix3::from_columns(&[x, y, self.r_ab.column(2).into_owned()]),
             p: self.p,
         }
+    }
+
+    /// The undeflected joint angle θ of reading `q` (rad): `q + offset + h(q)` with
+    /// `h(q) = s1 sin q + c1 cos q + s2 sin 2q + c2 cos 2q`.
+    #[inline]
+    pub fn joint_angle(&self, q: f64) -> f64 {
+        let h = self.harmonics;
+        if h == [0.0; 4] {
+            return q + self.offset;
+        }
+        let (s, c) = q.sin_cos();
+        q + self.offset + h[0] * s + h[1] * c + h[2] * 2.0 * s * c + h[3] * (c * c - s * s)
+    }
+
+    /// dθ/dq of [`Link::joint_angle`]: `1 + h'(q)`.
+    #[inline]
+    pub fn joint_angle_rate(&self, q: f64) -> f64 {
+        let h = self.harmonics;
+        let (s, c) = q.sin_cos();
+        1.0 + h[0] * c - h[1] * s + 2.0 * h[2] * (c * c - s * s) - 4.0 * h[3] * s * c
+    }
+
+    /// The basis function of transmission term `k` (0..4: sin q, cos q, sin 2q, cos 2q):
+    /// ∂θ/∂(coefficient k).
+    #[inline]
+    pub fn harmonic_basis(q: f64, k: usize) -> f64 {
+        match k {
+            0 => q.sin(),
+            1 => q.cos(),
+            2 => (2.0 * q).sin(),
+            _ => (2.0 * q).cos(),
+        }
+    }
+
+    /// The reading `q` of undeflected joint angle `theta` (rad): the inverse of
+    /// [`Link::joint_angle`], by fixed-point iteration (|h'| ≤ 6·`MAX_HARMONIC_DEG` in rad
+    /// < 0.11, so each step gains at least a digit).
+    pub fn reading_of(&self, theta: f64) -> f64 {
+        let mut q = theta - self.offset;
+        if self.harmonics == [0.0; 4] {
+            return q;
+        }
+        for _ in 0..30 {
+            let next = q - (self.joint_angle(q) - theta);
+            let done = (next - q).abs() < 1e-15;
+            q = next;
+            if done {
+                break;
+            }
+        }
+        q
     }
 
     /// The link transform for joint angle `theta` (rad).
@@ -176,6 +230,7 @@ impl Chain {
             );
             link.offset = j.theta_offset_deg.to_radians();
             link.compliance = j.compliance_deg_per_nm.to_radians();
+            link.harmonics = j.harmonics_deg.map(f64::to_radians);
             link.mass = j.mass_kg;
             link.com = Vector3::from(j.com_mm);
             link
@@ -246,6 +301,11 @@ impl Chain {
         ws.tcp = t * self.tool;
     }
 
+    /// Whether any joint has a transmission error (then IK is numerical).
+    pub fn has_harmonics(&self) -> bool {
+        self.links.iter().any(|l| l.harmonics != [0.0; 4])
+    }
+
     /// Holding torques τ (N·m) of `q`: what each joint must exert to hold the arm still
     /// against gravity, payload included, on the undeflected chain. Fills `ws` with the
     /// undeflected frames.
@@ -254,11 +314,12 @@ impl Chain {
         ws.tau
     }
 
-    /// θ = q + offset, its sines and cosines, the undeflected frames and their τ, into `ws`.
+    /// θ = q + offset + h(q), its sines and cosines, the undeflected frames and their τ,
+    /// into `ws`.
     #[inline]
     fn undeflected_torques(&self, q: &Joints, ws: &mut Workspace) {
         for i in 0..6 {
-            ws.theta[i] = q[i] + self.links[i].offset;
+            ws.theta[i] = self.links[i].joint_angle(q[i]);
             ws.sc[i] = ws.theta[i].sin_cos();
         }
         self.chain_frames(ws);

@@ -289,6 +289,7 @@ impl Chain {
         let mut n = Link::new(0.0, 0.0, 0.0, l.d);
         n.offset = l.offset;
         n.compliance = l.compliance;
+        n.harmonics = l.harmonics;
         n.mass = l.mass;
         n.com = l.com;
         out.links[0] = n;
@@ -352,9 +353,12 @@ impl Chain {
         Ok((proj, solver))
     }
 
-    /// Whether the analytic solver is exact for this chain (family member, no compliance).
+    /// Whether the analytic solver is exact for this chain (family member, no compliance,
+    /// no transmission error).
     pub fn is_analytic(&self) -> bool {
-        !self.has_compliance && Solver::of(&self.first_link_in_base().links).is_ok()
+        !self.has_compliance
+            && !self.has_harmonics()
+            && Solver::of(&self.first_link_in_base().links).is_ok()
     }
 
     /// The configuration flags of `q` (from the analytic projection's geometry).
@@ -383,6 +387,11 @@ impl Chain {
         if self.has_compliance {
             return Err(CoreError::NotAnalytic {
                 reason: "the model has joint compliance".into(),
+            });
+        }
+        if self.has_harmonics() {
+            return Err(CoreError::NotAnalytic {
+                reason: "the model has transmission errors (harmonics_deg)".into(),
             });
         }
         let raw = self.ik_analytic_raw(target, false)?;

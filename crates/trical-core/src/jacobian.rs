@@ -102,7 +102,7 @@ fn motion_of(chain: &Chain, f: &[Frame; 7], tool_world: &Frame, p: ParamId) -> (
             let o = f[j].p + col(&f[j], 0) * chain.links[j].a;
             (Motion::Rot { w, o }, j + 1)
         }
-        ParamKind::Theta(j) | ParamKind::C(j) => (
+        ParamKind::Theta(j) | ParamKind::C(j) | ParamKind::Harmonic(j, _) => (
             Motion::Rot {
                 w: col(&f[j + 1], 2),
                 o: f[j + 1].p,
@@ -217,6 +217,10 @@ impl Chain {
                     }
                 }
             }
+            // A transmission coefficient moves joint j by its basis function of q_j.
+            if let ParamKind::Harmonic(j, h) = param.kind() {
+                col *= crate::chain::Link::harmonic_basis(q[j], h);
+            }
             out[k] = [col[0], col[1], col[2]];
         }
         p
@@ -317,6 +321,14 @@ impl Chain {
                 for i in 0..6 {
                     coupling[(i, j)] += self.links[i].compliance * dtau[i];
                 }
+            }
+        }
+        // θ = q + offset + h(q) + C τ(θ_undeflected): the chain rule through h scales
+        // column j by dθ_j/dq_j.
+        for j in 0..6 {
+            let rate = self.links[j].joint_angle_rate(q[j]);
+            if rate != 1.0 {
+                coupling.column_mut(j).scale_mut(rate);
             }
         }
         self.fk(q, &mut jw.fk);

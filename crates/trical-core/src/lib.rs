@@ -23,6 +23,7 @@ pub mod plan;
 pub mod plan_tracker;
 pub mod predict;
 pub mod serial_chain;
+pub mod term_selection;
 pub mod sim;
 pub mod tracker;
 pub mod validate;

@@ -22,6 +22,9 @@ pub const MAX_ANGLE_DEG: f64 = 3600.0;
 pub const MAX_MASS_KG: f64 = 1e5;
 /// The largest joint compliance, degrees per N·m (real joints are near 1e-4).
 pub const MAX_COMPLIANCE_DEG_PER_NM: f64 = 1.0;
+/// The largest transmission-error coefficient, degrees (real reducers: arcminutes). It
+/// also keeps `q ↦ q + h(q)` monotonic, so a joint angle has one reading.
+pub const MAX_HARMONIC_DEG: f64 = 1.0;
 /// The largest axis speed, degrees per second.
 pub const MAX_SPEED_DEG_S: f64 = 1e5;
 /// The largest component of `gravity.world_up` (a direction; normalised on load).
@@ -80,7 +83,9 @@ pub fn check_joints_within_limits(model: &RobotModel, q: &[f64; 6], margin_deg: 
 }
 
 /// One MDH row (joint i): `T = Rx(alpha) Tx(a) Ry(beta) Rz(theta) Tz(d)` with
-/// `theta = q + theta_offset + compliance·τ`; plus the link's mass data and limits.
+/// `theta = q + theta_offset + h(q) + compliance·τ`, where `h` is the joint's transmission
+/// error in its first two harmonics of the joint turn (`harmonics_deg`, usually 0);
+/// plus the link's mass data and limits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Joint {
@@ -99,6 +104,11 @@ pub struct Joint {
     /// Joint compliance c_i, degrees per N·m.
     #[serde(default)]
     pub compliance_deg_per_nm: f64,
+    /// Transmission error of joint i, degrees: `[s1, c1, s2, c2]` in
+    /// `h(q) = s1·sin q + c1·cos q + s2·sin 2q + c2·cos 2q` (a reducer's once- and
+    /// twice-per-turn error; identified only when asked for, `docs/formats.md`).
+    #[serde(default, skip_serializing_if = "is_zero4")]
+    pub harmonics_deg: [f64; 4],
     /// Joint limits [min, max], degrees.
     pub limits_deg: [f64; 2],
     /// Mass of link i, kg (for the gravity model).
@@ -110,6 +120,10 @@ pub struct Joint {
     /// Maximum axis speed, degrees per second (travel-time estimates, the simulator).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_speed_deg_s: Option<f64>,
+}
+
+fn is_zero4(v: &[f64; 4]) -> bool {
+    v.iter().all(|x| *x == 0.0)
 }
 
 /// Values smaller than this (mm or degrees) in a model computed from frames (an import,
@@ -211,6 +225,8 @@ struct JointFile {
     d_mm: f64,
     #[serde(default)]
     compliance_deg_per_nm: f64,
+    #[serde(default)]
+    harmonics_deg: [f64; 4],
     limits_deg: Vec<f64>,
     #[serde(default)]
     mass_kg: f64,
@@ -238,6 +254,7 @@ impl JointFile {
             theta_offset_deg: self.theta_offset_deg,
             d_mm: self.d_mm,
             compliance_deg_per_nm: self.compliance_deg_per_nm,
+            harmonics_deg: self.harmonics_deg,
             limits_deg,
             mass_kg: self.mass_kg,
             com_mm: self.com_mm,
@@ -434,6 +451,13 @@ fn validate_joint(i: usize, j: &Joint) -> Result<()> {
         &[c],
         MAX_COMPLIANCE_DEG_PER_NM,
         "°/(N·m)",
+    )?;
+    check_range(
+        rk,
+        f("harmonics_deg"),
+        &j.harmonics_deg,
+        MAX_HARMONIC_DEG,
+        "°",
     )?;
     check_range(rk, f("limits_deg"), &j.limits_deg, MAX_ANGLE_DEG, "°")?;
     check_range(rk, f("mass_kg"), &[j.mass_kg], MAX_MASS_KG, "kg")?;

@@ -3,8 +3,10 @@
 //!
 //! Names follow the thesis' indices (`docs/formats.md`): `alpha0..alpha5`, `a0..a5` and
 //! `beta0..beta5` are α_{i-1}, a_{i-1}, β_{i-1} of joints 1..6; `theta1..theta6` (the
-//! offsets), `d1..d6` and `c1..c6` are joint i's; then the base and tool frames. That is
-//! 48 parameters; the thesis' model uses 43 of them (all but `beta0, beta1, beta3..beta5`).
+//! offsets), `d1..d6` and `c1..c6` are joint i's; then the base and tool frames; then each
+//! joint's transmission error `theta{i}_sin1, _cos1, _sin2, _cos2` (the coefficients of
+//! sin q, cos q, sin 2q, cos 2q in θ_i). That is 72 parameters; the thesis' model uses 43
+//! of them (the first 48 but `beta0, beta1, beta3..beta5`).
 
 use crate::error::{CoreError, Result};
 use crate::model::RobotModel;
@@ -58,10 +60,16 @@ pub enum ParamKind {
     Base(usize),
     /// Tool frame component, as `Base`.
     Tool(usize),
+    /// Transmission-error coefficient of joint `i+1`: term 0..4 = sin q, cos q, sin 2q,
+    /// cos 2q.
+    Harmonic(usize, usize),
 }
 
 /// Number of parameters in the full vector.
-pub const N_PARAMS: usize = 48;
+pub const N_PARAMS: usize = 72;
+
+/// Index of the first transmission-error parameter (`theta1_sin1`).
+const FIRST_HARMONIC: usize = 48;
 
 /// Every parameter name, in vector order (joint blocks of six, then base, then tool).
 pub const NAMES: [&str; N_PARAMS] = [
@@ -112,7 +120,31 @@ pub const NAMES: [&str; N_PARAMS] = [
     "tool_z",
     "tool_alpha",
     "tool_beta",
-    "tool_gamma",
+    "tool_gamma", //
+    "theta1_sin1",
+    "theta1_cos1",
+    "theta1_sin2",
+    "theta1_cos2",
+    "theta2_sin1",
+    "theta2_cos1",
+    "theta2_sin2",
+    "theta2_cos2",
+    "theta3_sin1",
+    "theta3_cos1",
+    "theta3_sin2",
+    "theta3_cos2",
+    "theta4_sin1",
+    "theta4_cos1",
+    "theta4_sin2",
+    "theta4_cos2",
+    "theta5_sin1",
+    "theta5_cos1",
+    "theta5_sin2",
+    "theta5_cos2",
+    "theta6_sin1",
+    "theta6_cos1",
+    "theta6_sin2",
+    "theta6_cos2",
 ];
 
 /// The thesis' 31 identified parameters (26 geometric + 5 compliances), the default of
@@ -154,7 +186,17 @@ pub const THESIS_IDENTIFIED: [&str; 31] = [
 /// The parameters of the thesis' model (43 = 24 MDH + `beta2` + 12 base/tool + 6 compliances).
 pub fn thesis_model_parameters() -> Vec<ParamId> {
     ParamId::all()
-        .filter(|p| !matches!(p.kind(), ParamKind::Beta(i) if i != 2))
+        .filter(|p| {
+            !matches!(p.kind(), ParamKind::Beta(i) if i != 2)
+                && !matches!(p.kind(), ParamKind::Harmonic(..))
+        })
+        .collect()
+}
+
+/// The transmission-error parameters of the given joints (0-based), in vector order.
+pub fn harmonic_parameters(joints: &[usize]) -> Vec<ParamId> {
+    ParamId::all()
+        .filter(|p| matches!(p.kind(), ParamKind::Harmonic(j, _) if joints.contains(&j)))
         .collect()
 }
 
@@ -206,8 +248,11 @@ impl ParamId {
             }
         } else if i < 42 {
             ParamKind::Base(i - 36)
-        } else {
+        } else if i < FIRST_HARMONIC {
             ParamKind::Tool(i - 42)
+        } else {
+            let h = i - FIRST_HARMONIC;
+            ParamKind::Harmonic(h / 4, h % 4)
         }
     }
 
@@ -242,6 +287,7 @@ impl RobotModel {
             ParamKind::Base(k) => self.base.zyx_deg[k - 3],
             ParamKind::Tool(k) if k < 3 => self.tool.xyz_mm[k],
             ParamKind::Tool(k) => self.tool.zyx_deg[k - 3],
+            ParamKind::Harmonic(j, h) => self.joints[j].harmonics_deg[h],
         }
     }
 
@@ -258,6 +304,7 @@ impl RobotModel {
             ParamKind::Base(k) => &mut self.base.zyx_deg[k - 3],
             ParamKind::Tool(k) if k < 3 => &mut self.tool.xyz_mm[k],
             ParamKind::Tool(k) => &mut self.tool.zyx_deg[k - 3],
+            ParamKind::Harmonic(j, h) => &mut self.joints[j].harmonics_deg[h],
         }
     }
 
@@ -278,7 +325,7 @@ impl RobotModel {
         self.set_param(ParamId::parse(name)?, value)
     }
 
-    /// The full parameter vector (48 values, outside units), in [`NAMES`] order.
+    /// The full parameter vector ([`N_PARAMS`] values, outside units), in [`NAMES`] order.
     pub fn parameter_vector(&self) -> [f64; N_PARAMS] {
         std::array::from_fn(|i| self.param(ParamId(i as u8)))
     }

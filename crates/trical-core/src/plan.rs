@@ -141,7 +141,7 @@ pub fn stem_clear(r: &Matrix3<f64>, margin: f64) -> bool {
 }
 
 fn singular(chain: &Chain, q: &Joints, ws: &mut Workspace, o: &PlanOptions) -> bool {
-    let th5 = q[4] + chain.links[4].offset;
+    let th5 = chain.links[4].joint_angle(q[4]);
     if th5.sin().abs() < o.wrist_min_deg.to_radians().sin() {
         return true;
     }

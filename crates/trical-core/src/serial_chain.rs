@@ -227,6 +227,7 @@ impl SerialChain {
                 theta_offset_deg: tidy(theta.to_degrees()),
                 d_mm: tidy(d),
                 compliance_deg_per_nm: 0.0,
+                harmonics_deg: [0.0; 4],
                 limits_deg: j.limits_deg,
                 mass_kg: j.mass_kg,
                 com_mm: if j.mass_kg > 0.0 {
@@ -251,7 +252,8 @@ impl SerialChain {
 
 /// The URDF joint origins of a model's rigid geometry: joint i's frame in link i−1's
 /// (link 0 = frame 0) is `Rx(α) Tx(a) Ry(β) Rz(θ offset) Tz(d)` with axis z — exact,
-/// because `Rz(q)` commutes with `Tz(d)`. Compliance has no URDF form and is left out.
+/// because `Rz(q)` commutes with `Tz(d)`. Compliance and transmission errors have no URDF
+/// form and are left out.
 pub fn urdf_joint_origins(model: &RobotModel) -> [UrdfJointOrigin; 6] {
     std::array::from_fn(|i| {
         let j = &model.joints[i];

@@ -121,7 +121,8 @@ pub fn true_robot(
     for &p in params {
         let h = match p.kind() {
             ParamKind::A(_) | ParamKind::D(_) => mag.length_mm,
-            ParamKind::Alpha(_) | ParamKind::Theta(_) => mag.angle_deg,
+            // A transmission coefficient is an angle error of its joint.
+            ParamKind::Alpha(_) | ParamKind::Theta(_) | ParamKind::Harmonic(..) => mag.angle_deg,
             ParamKind::Beta(_) => mag.beta_deg,
             ParamKind::C(_) => mag.compliance_deg_per_nm,
             ParamKind::Base(k) if k < 3 => mag.base_mm,

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 use trical_core::model::check_joints_within_limits;
+use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
 use trical_core::observation::{
     DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
 };
@@ -48,6 +49,9 @@ pub struct Settings {
     pub parameters: Option<Vec<ParamId>>,
     /// The solver's options (checked by identify itself).
     pub options: IdentifyOptions,
+    /// Add the joints' transmission-error terms that cross-validation accepts
+    /// (`trical_core::term_selection`) to the parameters; None: identify them as given.
+    pub harmonics: Option<CvOptions>,
 }
 
 impl Default for Settings {
@@ -57,6 +61,7 @@ impl Default for Settings {
             sigma_point_mm: DEFAULT_SIGMA_POINT_MM,
             parameters: None,
             options: IdentifyOptions::default(),
+            harmonics: None,
         }
     }
 }
@@ -227,14 +232,24 @@ pub struct Calibration {
     pub report: Report,
     /// The parameters identified, in order.
     pub params: Vec<ParamId>,
+    /// How the transmission-error terms were chosen, when [`Settings::harmonics`] asked.
+    pub selection: Option<TermSelection>,
 }
 
 /// Steps 2–4 on data in memory: observations → identify → report.
 pub fn calibrate_data(data: &Data<'_>, s: &Settings) -> Result<Calibration, CalibrationError> {
     let obs = observations(data, s)?;
-    let params = match &s.parameters {
+    let mut params = match &s.parameters {
         Some(p) => p.clone(),
         None => data.nominal.identified_parameters(),
+    };
+    let selection = match &s.harmonics {
+        Some(cv) => {
+            let sel = select_harmonics(data.nominal, &obs, &params, &s.options, cv)?;
+            params.clone_from(&sel.params);
+            Some(sel)
+        }
+        None => None,
     };
     let identification = identify(data.nominal, &obs, &params, &s.options)?;
     let report = Report::new(&identification, &obs);
@@ -243,6 +258,7 @@ pub fn calibrate_data(data: &Data<'_>, s: &Settings) -> Result<Calibration, Cali
         identification,
         report,
         params,
+        selection,
     })
 }
 

@@ -26,6 +26,9 @@ use trical_core::sim::equivalent::EquivalentNoise;
 use trical_core::sim::error_model::ErrorModel;
 use trical_core::sim::physics::{CellPhysics, PhysicsOptions};
 use trical_core::sim::tracker::{TrackerPlacement, tracker_campaign};
+use trical_core::model::Identify;
+use trical_core::params::harmonic_parameters;
+use trical_core::term_selection::{CvOptions, TermSelection};
 use trical_core::validate::{ErrorStats, position_errors, stats};
 use trical_core::{
     Artifact, BallMeasurement, CoreError, Joints, PointMeasurement, RobotModel, TrackerSetup,
@@ -65,11 +68,82 @@ pub struct ThesisCell {
     pub errors: ErrorModel,
 }
 
+/// The ways trical's TriCal protocol departs from the thesis' (issue 15), each one on its
+/// own switch so that BENCHMARKS.md can measure it alone. All off: the thesis' protocol.
+/// The tracker half is the thesis' whatever they say.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Levers {
+    /// Plan for the model that will be identified: DETMAX maximises O1 of the 31
+    /// parameters and every joint's transmission-error terms together, so the poses
+    /// also tell the ripple of each joint apart.
+    pub plan_harmonics: bool,
+    /// Identify the transmission-error terms that cross-validation on held-out poses
+    /// accepts (`trical_core::term_selection`) beside the 31.
+    pub identify_harmonics: bool,
+    /// Accept-residual centring: a pose is recorded as soon as every indicator reads
+    /// below this bound, mm (the measurement equation uses the residual; BENCHMARKS.md,
+    /// "Full centring vs accept-residual"). None: the thesis' full centring to 3 µm.
+    pub accept_below_mm: Option<f64>,
+}
+
+/// The accept-residual bound of trical's protocol, mm: the coarser of the two measured
+/// in BENCHMARKS.md (half the centring moves of full centring, no loss of accuracy).
+pub const TRICAL_ACCEPT_BELOW_MM: f64 = 0.2;
+
+impl Levers {
+    /// trical's protocol: every lever on.
+    pub const TRICAL: Levers = Levers {
+        plan_harmonics: true,
+        identify_harmonics: true,
+        accept_below_mm: Some(TRICAL_ACCEPT_BELOW_MM),
+    };
+
+    /// The protocol's name: `thesis` (no lever), `trical` (every lever), else the levers
+    /// on, `+`-joined (`plan-harmonics+accept`).
+    pub fn name(&self) -> String {
+        if *self == Levers::default() {
+            return "thesis".into();
+        }
+        if *self == Levers::TRICAL {
+            return "trical".into();
+        }
+        let mut on = Vec::new();
+        if self.plan_harmonics {
+            on.push("plan-harmonics");
+        }
+        if self.identify_harmonics {
+            on.push("identify-harmonics");
+        }
+        if self.accept_below_mm.is_some() {
+            on.push("accept");
+        }
+        on.join("+")
+    }
+
+    /// `model` with every joint's transmission terms added to its `[identify]` list when
+    /// `on`: what the plan's O1 is over ([`Levers::plan_harmonics`]) and what the
+    /// prediction linearises ([`Levers::identify_harmonics`]: before measuring, the
+    /// cross-validation's choice is unknown, so all of them).
+    fn with_harmonics(model: &RobotModel, on: bool) -> RobotModel {
+        let mut m = model.clone();
+        if on {
+            let mut p = model.identified_parameters();
+            p.extend(harmonic_parameters(&[0, 1, 2, 3, 4, 5]));
+            m.identify = Some(Identify {
+                parameters: p.iter().map(|p| p.name().to_string()).collect(),
+            });
+        }
+        m
+    }
+}
+
 /// Sizes and seed of a run (defaults: the thesis').
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThesisOptions {
     /// Seed of everything (robot realisation, pools, noise).
     pub seed: u64,
+    /// The TriCal protocol: its departures from the thesis'.
+    pub levers: Levers,
     /// TriCal poses per ball (20).
     pub per_ball: usize,
     /// Orientation samples of the TriCal pool.
@@ -88,6 +162,11 @@ impl Default for ThesisOptions {
     fn default() -> Self {
         Self {
             seed: 1,
+            levers: Levers {
+                plan_harmonics: false,
+                identify_harmonics: false,
+                accept_below_mm: None,
+            },
             per_ball: 20,
             plan_pool: 6000,
             validation: 500,
@@ -188,6 +267,8 @@ pub struct ThesisRun {
     pub trical: RobotModel,
     /// The TriCal-calibrated model's errors on the validation points.
     pub trical_stats: ErrorStats,
+    /// The transmission-error terms trical's protocol accepted, and why.
+    pub selection: Option<TermSelection>,
     /// The tracker half.
     pub tracker: TrackerResult,
 }
@@ -414,8 +495,9 @@ pub fn plan_and_predict(
         ..PlanOptions::default()
     };
     po.detmax.seed = o.seed;
+    let nominal = Levers::with_harmonics(&cell.nominal, o.levers.plan_harmonics);
     let p = plan(
-        &cell.nominal,
+        &nominal,
         &cell.artifact,
         &cell.collision,
         &po,
@@ -425,7 +507,7 @@ pub fn plan_and_predict(
     // Linearised at the truth's calibration model: the simulation knows it (a user's
     // `trical plan` linearises at the nominal model).
     let pp = crate::plan_prediction::predict_plan(
-        &cell.truth,
+        &Levers::with_harmonics(&cell.truth, o.levers.identify_harmonics),
         &cell.artifact,
         &crate::plan_prediction::plan_design(&p),
         &cell.errors,
@@ -457,7 +539,9 @@ pub fn run(
         .first()
         .map_or(trical_core::sim::physics::HOME_DEG, |q| q.approach_deg);
     let sim = SimCell::with_physics(cell.physics(o.seed, home, 0.0));
-    let summary = measure(cell, &plan_file, &sim, out_dir, progress)?;
+    let mut settings = CampaignSettings::default();
+    settings.centering.accept_below_mm = o.levers.accept_below_mm;
+    let summary = measure(cell, &plan_file, &sim, &settings, out_dir, progress)?;
     let measurements = crate::measurements::read_ball_csv(&summary.csv)?;
     let cal = calibration::calibrate_data(
         &Data {
@@ -468,7 +552,10 @@ pub fn run(
             ball_file: Some(&summary.csv),
             point_file: None,
         },
-        &Settings::default(),
+        &Settings {
+            harmonics: o.levers.identify_harmonics.then(CvOptions::default),
+            ..Settings::default()
+        },
     )
     .and_then(|c| c.ensure_converged().map(|()| c))
     .map_err(|source| ThesisError::Calibration {
@@ -512,6 +599,7 @@ pub fn run(
         cell_time_s,
         trical: cal.model().clone(),
         trical_stats,
+        selection: cal.selection.clone(),
         tracker,
     })
 }
@@ -522,6 +610,7 @@ fn measure(
     cell: &ThesisCell,
     plan_file: &PlanFile,
     sim: &SimCell,
+    settings: &CampaignSettings,
     out_dir: &Path,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<campaign::Summary, ThesisError> {
@@ -539,7 +628,7 @@ fn measure(
             &mut pr,
             &CampaignInputs::new(plan_file, &cell.nominal, &cell.artifact),
             out_dir,
-            &CampaignSettings::default(),
+            &settings,
             false,
             Arc::new(AtomicBool::new(false)),
             progress,

@@ -562,6 +562,30 @@ pub fn compliance_left_out(model: &RobotModel) -> bool {
     model.joints.iter().any(|j| j.compliance_deg_per_nm != 0.0)
 }
 
+/// Whether [`model_to_urdf`] leaves out identified transmission errors (`harmonics_deg`):
+/// a URDF joint is `q` itself, so the file's FK is the model's without them (the header
+/// gives the values).
+pub fn harmonics_left_out(model: &RobotModel) -> bool {
+    model.joints.iter().any(|j| j.harmonics_deg != [0.0; 4])
+}
+
+/// The header's line on transmission errors (empty for a model without them).
+fn harmonics_note(model: &RobotModel) -> String {
+    if !harmonics_left_out(model) {
+        return String::new();
+    }
+    let per_joint: Vec<String> = model
+        .joints
+        .iter()
+        .map(|j| format!("[{}]", j.harmonics_deg.map(|x| x.to_string()).join(", ")))
+        .collect();
+    format!(
+        "\n     transmission errors harmonics_deg [sin q, cos q, sin 2q, cos 2q] of joints 1..6 =\n     {}\n     \
+         (added to each joint angle; this file's FK is the model's without them).",
+        per_joint.join(", ")
+    )
+}
+
 /// The model as a URDF: root `world`, the base frame as a fixed joint to `base_link`
 /// (frame 0), `link_1..link_6` (the MDH frames, so their inertials are the model's
 /// masses and centres of mass), `flange` (frame 6) and `tcp` (the tool frame) as fixed
@@ -581,13 +605,14 @@ pub fn model_to_urdf(model: &RobotModel) -> String {
          this file equals trical's rigid forward kinematics of the model.\n     \
          NOT IN THIS FILE (URDF has no form for them; the model TOML keeps them):\n     \
          joint compliances c1..c6 = [{}] deg/Nm (the deflection under gravity torque);\n     \
-         the payload, {} kg at [{}] mm in the flange frame.\n     \
+         the payload, {} kg at [{}] mm in the flange frame.{}\n     \
          Inertia tensors are unknown to trical and written as zero. -->\n",
         env!("CARGO_PKG_VERSION"),
         xml_escape(&model.name).replace("--", "- -"),
         c.join(", "),
         model.payload.mass_kg,
         model.payload.com_mm.map(|x| x.to_string()).join(", "),
+        harmonics_note(model),
     );
     let _ = writeln!(s, "<robot name=\"{}\">", xml_escape(&model.name));
     let _ = writeln!(s, "  <link name=\"world\"/>\n  <link name=\"base_link\"/>");

@@ -1,0 +1,289 @@
+//! Extra error terms, accepted only where cross-validation says they help (issue 15).
+//!
+//! The 31-parameter model cannot represent a reducer's transmission error, the once- and
+//! twice-per-turn ripple of each joint's output against its motor. Fitted on data that
+//! cover a small part of the workspace (four balls), the geometry absorbs what it can of
+//! that ripple locally and carries the rest, wrongly, to the rest of the workspace. The
+//! terms `theta{i}_sin1 … _cos2` ([`crate::params::ParamKind::Harmonic`]) model it, but
+//! each pair of them costs degrees of freedom the data may not support. So they are
+//! accepted by K-fold cross-validation on held-out measurements: every (joint, order)
+//! pair the data determine, as one block, only if the block lowers the held-out RMS by
+//! [`CvOptions::min_gain`]; then backward elimination of single pairs while dropping one
+//! lowers it by as much. Backward, not forward: every reducer has the error, and a model
+//! with some joints' ripple and not others' was seen to carry the missing ones, wrongly,
+//! into the rest of the workspace (BENCHMARKS.md, the protocol levers).
+//!
+//! Folds interleave the observations (observation k is in fold k mod K), so each ball's
+//! poses, in plan order, are spread over every fold: held-out poses are other
+//! orientations at the same balls, which is what the data can say. Deterministic: no
+//! randomness.
+
+use nalgebra::Vector3;
+
+use crate::chain::{Chain, Workspace};
+use crate::error::{CoreError, Result};
+use crate::identify::{IdentifyOptions, identify};
+use crate::model::RobotModel;
+use crate::observation::Observation;
+use crate::params::{ParamId, ParamKind, harmonic_parameters};
+
+/// Options of [`select_harmonics`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CvOptions {
+    /// Folds, at least 2.
+    pub folds: usize,
+    /// A pair is accepted when it lowers the cross-validated RMS by at least this
+    /// fraction (0.02: 2 %), in [0, 1).
+    pub min_gain: f64,
+}
+
+impl Default for CvOptions {
+    fn default() -> Self {
+        Self {
+            folds: 5,
+            min_gain: 0.02,
+        }
+    }
+}
+
+impl CvOptions {
+    /// Check the options: the one place they are judged.
+    pub fn validate(&self) -> Result<()> {
+        if self.folds < 2 {
+            return Err(CoreError::InvalidOption {
+                name: "folds".into(),
+                reason: format!(
+                    "{}: cross-validation needs at least 2 folds (one to fit, one to hold out)",
+                    self.folds
+                ),
+            });
+        }
+        if !(0.0..1.0).contains(&self.min_gain) {
+            return Err(CoreError::InvalidOption {
+                name: "min_gain".into(),
+                reason: format!("{}: a fraction in [0, 1) is required", self.min_gain),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One step of the forward selection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CvStep {
+    /// The parameters added at this step (none: the start; every determined pair: the
+    /// block).
+    pub added: Vec<String>,
+    /// The pair removed at this step (backward elimination).
+    pub removed: Vec<String>,
+    /// Parameters identified after it.
+    pub parameters: usize,
+    /// Cross-validated RMS of the held-out residual norms, mm.
+    pub cv_rms_mm: f64,
+}
+
+/// The selection: the parameters to identify and how they were chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TermSelection {
+    /// The starting parameters and the accepted terms, in that order.
+    pub params: Vec<ParamId>,
+    /// The accepted steps, the start first.
+    pub steps: Vec<CvStep>,
+    /// Folds used.
+    pub folds: usize,
+}
+
+impl TermSelection {
+    /// The accepted transmission-error parameters.
+    pub fn accepted(&self) -> Vec<ParamId> {
+        self.params
+            .iter()
+            .copied()
+            .filter(|p| matches!(p.kind(), ParamKind::Harmonic(..)))
+            .collect()
+    }
+}
+
+/// The candidate groups: for each joint, its once-per-turn pair, then its twice-per-turn
+/// pair, each only where none of its terms is in `base`.
+fn candidate_pairs(base: &[ParamId]) -> Vec<[ParamId; 2]> {
+    let mut out = Vec::new();
+    for j in 0..6 {
+        let h = harmonic_parameters(&[j]);
+        for pair in [[h[0], h[1]], [h[2], h[3]]] {
+            if !pair.iter().any(|p| base.contains(p)) {
+                out.push(pair);
+            }
+        }
+    }
+    out
+}
+
+/// Cross-validated RMS of the held-out residual norms of identifying `params`, mm; None
+/// when some fold leaves them undetermined (or too few equations), which makes the set
+/// no candidate. Other errors (bad options, non-finite data) are returned.
+fn cv_rms(
+    start: &RobotModel,
+    obs: &[Observation],
+    params: &[ParamId],
+    opts: &IdentifyOptions,
+    folds: usize,
+    train: &mut Vec<Observation>,
+) -> Result<Option<f64>> {
+    let mut ss = 0.0;
+    let mut ws = Workspace::new();
+    for f in 0..folds {
+        train.clear();
+        train.extend(
+            obs.iter()
+                .enumerate()
+                .filter(|(k, _)| k % folds != f)
+                .map(|(_, o)| o.clone()),
+        );
+        let fit = match identify(start, train, params, opts) {
+            Ok(fit) => fit,
+            Err(CoreError::RankDeficient { .. } | CoreError::TooFewMeasurements { .. }) => {
+                return Ok(None);
+            }
+            Err(e) => return Err(e),
+        };
+        let chain = Chain::new(&fit.model);
+        for o in obs.iter().enumerate().filter(|(k, _)| k % folds == f) {
+            let o = o.1;
+            let mut c = chain;
+            c.payload_mass = o.payload_kg.unwrap_or(fit.model.payload.mass_kg);
+            let p: Vector3<f64> = c.fk(&o.q, &mut ws).transform_point(&o.r);
+            ss += (o.target - p).norm_squared();
+        }
+    }
+    Ok(Some((ss / obs.len() as f64).sqrt()))
+}
+
+/// Whether `p` is one of the pair's.
+fn in_pairs(pairs: &[[ParamId; 2]], p: ParamId) -> Option<usize> {
+    pairs.iter().position(|pair| pair.contains(&p))
+}
+
+/// The selection (module docs): every candidate pair the data determine, kept as a block
+/// only if it lowers the cross-validated RMS by [`CvOptions::min_gain`]; then backward
+/// elimination, dropping the pair whose removal lowers the cross-validated RMS most, while
+/// that lowers it by `min_gain`.
+///
+/// Errors: the options ([`CvOptions::validate`], [`IdentifyOptions::validate`]); `base`
+/// itself undetermined ([`CoreError::RankDeficient`], as [`identify`] says it), also with
+/// a fold held out; anything [`identify`] refuses in the data.
+pub fn select_harmonics(
+    start: &RobotModel,
+    obs: &[Observation],
+    base: &[ParamId],
+    opts: &IdentifyOptions,
+    cv: &CvOptions,
+) -> Result<TermSelection> {
+    cv.validate()?;
+    opts.validate(base)?;
+    let mut train = Vec::with_capacity(obs.len());
+    let Some(base_rms) = cv_rms(start, obs, base, opts, cv.folds, &mut train)? else {
+        // Say why, as the identification would.
+        identify(start, obs, base, opts)?;
+        return Err(CoreError::InvalidOption {
+            name: "folds".into(),
+            reason: format!(
+                "{}: with a fold held out the starting parameters are undetermined; use fewer folds or more poses",
+                cv.folds
+            ),
+        });
+    };
+    let with = |pairs: &[[ParamId; 2]]| {
+        let mut p = base.to_vec();
+        p.extend(pairs.iter().flatten());
+        p
+    };
+    let start_step = CvStep {
+        added: Vec::new(),
+        removed: Vec::new(),
+        parameters: base.len(),
+        cv_rms_mm: base_rms,
+    };
+    // The pairs the data determine: drop those an undetermined direction names.
+    let mut pairs = candidate_pairs(base);
+    let full_rms = loop {
+        if pairs.is_empty() {
+            break None;
+        }
+        match identify(start, obs, &with(&pairs), opts) {
+            Err(CoreError::RankDeficient { unidentifiable }) => {
+                let named = unidentifiable
+                    .iter()
+                    .filter_map(|n| ParamId::from_name(n))
+                    .find_map(|p| in_pairs(&pairs, p));
+                match named {
+                    Some(i) => {
+                        pairs.remove(i);
+                    }
+                    None => return Err(CoreError::RankDeficient { unidentifiable }),
+                }
+            }
+            Err(CoreError::TooFewMeasurements { .. }) => {
+                pairs.pop();
+            }
+            Err(e) => return Err(e),
+            Ok(_) => match cv_rms(start, obs, &with(&pairs), opts, cv.folds, &mut train)? {
+                Some(r) => break Some(r),
+                // Determined on all data, not with a fold out: the last pair goes.
+                None => {
+                    pairs.pop();
+                }
+            },
+        }
+    };
+    let rejected = |steps| TermSelection {
+        params: base.to_vec(),
+        steps,
+        folds: cv.folds,
+    };
+    let Some(mut best) = full_rms.filter(|r| *r <= base_rms * (1.0 - cv.min_gain)) else {
+        return Ok(rejected(vec![start_step]));
+    };
+    let mut steps = vec![
+        start_step,
+        CvStep {
+            added: pairs.iter().flatten().map(|p| p.name().to_string()).collect(),
+            removed: Vec::new(),
+            parameters: base.len() + 2 * pairs.len(),
+            cv_rms_mm: best,
+        },
+    ];
+    loop {
+        let mut round: Option<(usize, f64)> = None;
+        for i in 0..pairs.len() {
+            let mut trial = pairs.clone();
+            trial.remove(i);
+            if let Some(r) = cv_rms(start, obs, &with(&trial), opts, cv.folds, &mut train)? {
+                if round.is_none_or(|(_, b)| r < b) {
+                    round = Some((i, r));
+                }
+            }
+        }
+        match round {
+            Some((i, r)) if r <= best * (1.0 - cv.min_gain) => {
+                let gone = pairs.remove(i);
+                best = r;
+                steps.push(CvStep {
+                    added: Vec::new(),
+                    removed: gone.iter().map(|p| p.name().to_string()).collect(),
+                    parameters: base.len() + 2 * pairs.len(),
+                    cv_rms_mm: r,
+                });
+            }
+            _ => break,
+        }
+    }
+    if pairs.is_empty() {
+        return Ok(rejected(steps));
+    }
+    Ok(TermSelection {
+        params: with(&pairs),
+        steps,
+        folds: cv.folds,
+    })
+}
