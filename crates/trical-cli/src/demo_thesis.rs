@@ -6,8 +6,8 @@
 use std::fmt::Write as _;
 
 use trical_core::predict::Prediction;
-use trical_core::term_selection::TermSelection;
 use trical_core::validate::ErrorStats;
+use trical_io::report::SelectionReport;
 use trical_io::thesis::{self, ThesisCell, ThesisOptions, ThesisRun, ThesisTexts};
 
 use crate::data;
@@ -68,17 +68,6 @@ fn prediction_json(p: &Prediction) -> serde_json::Value {
         "n": p.n_validation,
         "band": {"mean": [p.band.mean_lo, p.band.mean_hi], "max": [p.band.max_lo, p.band.max_hi]},
         "method": p.method,
-    })
-}
-
-/// The transmission-error terms trical's protocol accepted.
-fn selection_json(s: &TermSelection) -> serde_json::Value {
-    serde_json::json!({
-        "folds": s.folds,
-        "accepted": s.accepted().iter().map(|p| p.name()).collect::<Vec<_>>(),
-        "steps": s.steps.iter().map(|st| serde_json::json!({
-            "added": st.added, "parameters": st.parameters, "cv_rms_mm": st.cv_rms_mm,
-        })).collect::<Vec<_>>(),
     })
 }
 
@@ -214,6 +203,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         "predicted_trical": prediction_json(&r.predicted),
         "cell_time_s": r.cell_time_s,
         "centering_moves": r.centering_moves,
+        "points": r.measurements.len(),
         "o1": {"trical": r.plan.observability.O1, "tracker": tr.o1},
         "equivalent_noise_mm": {"ball": r.noise.ball_mm, "tracker": r.noise.tracker_mm,
                                 "design": r.noise.design_mm, "floor": r.noise.floor_mm},
@@ -225,7 +215,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         },
     });
     if let Some(sel) = &r.selection {
-        v["selection"] = selection_json(sel);
+        v["selection"] = serde_json::to_value(SelectionReport::new(sel))?;
     }
     crate::output::finite_json_line(&v)
 }

@@ -505,3 +505,88 @@ fn demo_thesis_reports_the_tables_rows_and_its_files_agree() {
         assert!((nominal - v["validation"]["nominal"]["mean"].as_f64().unwrap()).abs() < 1e-9);
     }
 }
+
+/// `trical demo --thesis --protocol trical`: the protocol's name and its selection in the
+/// JSON; the calibrated model carries the accepted transmission errors, and `trical
+/// validate` on the files reproduces the row (so the terms are in the file, not only in
+/// memory); `trical identify --harmonics` on the demo's measurements makes the same
+/// choice; `--levers` and `--protocol` exclude each other.
+#[test]
+fn demo_thesis_trical_protocol_writes_what_it_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("trical");
+    let (c, out, err) = trical(&[
+        "demo",
+        "--thesis",
+        "--protocol",
+        "trical",
+        "--seed",
+        "3",
+        "--out",
+        s(&out_dir),
+        "--json",
+    ]);
+    assert_eq!(c, 0, "{err}");
+    let v = json(out.lines().last().unwrap());
+    assert_eq!(v["protocol"], "trical");
+    let accepted: Vec<String> = v["selection"]["accepted"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_str().unwrap().to_string())
+        .collect();
+    assert!(!accepted.is_empty(), "{v}");
+    let ratio = v["validation"]["trical"]["mean"].as_f64().unwrap()
+        / v["validation"]["tracker"]["mean"].as_f64().unwrap();
+    assert!((ratio - v["ratio_to_tracker"].as_f64().unwrap()).abs() < 1e-12);
+    let calibrated = std::fs::read_to_string(out_dir.join("calibrated.toml")).unwrap();
+    assert!(calibrated.contains("harmonics_deg"), "{calibrated}");
+    let (c, o, e) = trical(&[
+        "validate",
+        "--nominal",
+        s(&data("robots/kr6-r700-sixx.toml")),
+        "--calibrated",
+        s(&out_dir.join("calibrated.toml")),
+        "--points",
+        s(&out_dir.join("validation-points.csv")),
+        "--json",
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let (a, b) = (
+        json(&o)["calibrated"]["mean"].as_f64().unwrap(),
+        v["validation"]["trical"]["mean"].as_f64().unwrap(),
+    );
+    assert!((a - b).abs() < 1e-9, "validate {a} vs demo {b}");
+    // The same identification from the files, through `trical identify`.
+    let report = dir.path().join("report.json");
+    let (c, _, e) = trical(&[
+        "identify",
+        "--robot",
+        s(&data("robots/kr6-r700-sixx.toml")),
+        "--artifact",
+        s(&data("artifacts/thesis-4ball.toml")),
+        "--measurements",
+        s(&out_dir.join("measurements.csv")),
+        "--harmonics",
+        "--out",
+        s(&dir.path().join("again.toml")),
+        "--report",
+        s(&report),
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let r = json(&std::fs::read_to_string(&report).unwrap());
+    assert_eq!(r["harmonics"]["accepted"], v["selection"]["accepted"]);
+    assert_eq!(r["harmonics"]["folds"], 5);
+    let (c, _, e) = trical(&[
+        "demo",
+        "--thesis",
+        "--protocol",
+        "trical",
+        "--levers",
+        "accept",
+        "--out",
+        s(&out_dir),
+    ]);
+    assert_eq!(c, 1, "{e}");
+    assert!(e.contains("--levers") && e.contains("--protocol"), "{e}");
+}

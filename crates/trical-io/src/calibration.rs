@@ -11,10 +11,10 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 use trical_core::model::check_joints_within_limits;
-use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
 use trical_core::observation::{
     DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
 };
+use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
 use trical_core::{
     Artifact, BallMeasurement, CoreError, Identification, IdentifyOptions, Observation, ParamId,
     PointMeasurement, RobotModel, identify,
@@ -22,7 +22,7 @@ use trical_core::{
 
 use crate::files::{IoError, read_artifact, read_robot, write_atomic};
 use crate::measurements::{read_ball_csv_for, read_point_csv_for};
-use crate::report::Report;
+use crate::report::{Report, SelectionReport};
 
 /// The input files of one identification.
 #[derive(Debug, Clone, Copy)]
@@ -252,7 +252,8 @@ pub fn calibrate_data(data: &Data<'_>, s: &Settings) -> Result<Calibration, Cali
         None => None,
     };
     let identification = identify(data.nominal, &obs, &params, &s.options)?;
-    let report = Report::new(&identification, &obs);
+    let mut report = Report::new(&identification, &obs);
+    report.harmonics = selection.as_ref().map(SelectionReport::new);
     Ok(Calibration {
         nominal: data.nominal.clone(),
         identification,

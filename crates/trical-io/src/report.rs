@@ -2,6 +2,7 @@
 //! writes and `trical.identify` returns as a dict.
 
 use serde::{Deserialize, Serialize};
+use trical_core::term_selection::TermSelection;
 use trical_core::{Identification, Observability, Observation, Source};
 
 /// Residual statistics, mm.
@@ -52,6 +53,51 @@ pub struct GroupResiduals {
     pub max: f64,
 }
 
+/// One step of the transmission-error selection (`trical_core::term_selection`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SelectionStep {
+    /// Parameters added at this step (the start: none; then the block of every pair the
+    /// data determine).
+    pub added: Vec<String>,
+    /// The pair removed at this step (backward elimination).
+    pub removed: Vec<String>,
+    /// Parameters identified after it.
+    pub parameters: usize,
+    /// Cross-validated RMS of the held-out residual norms, mm.
+    pub cv_rms_mm: f64,
+}
+
+/// How the transmission-error terms were chosen (`identify` with harmonics asked for).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SelectionReport {
+    /// Folds of the cross-validation.
+    pub folds: usize,
+    /// The terms accepted (identified beside the starting list).
+    pub accepted: Vec<String>,
+    /// The steps, the start first.
+    pub steps: Vec<SelectionStep>,
+}
+
+impl SelectionReport {
+    /// The report of a selection.
+    pub fn new(s: &TermSelection) -> SelectionReport {
+        SelectionReport {
+            folds: s.folds,
+            accepted: s.accepted().iter().map(|p| p.name().to_string()).collect(),
+            steps: s
+                .steps
+                .iter()
+                .map(|st| SelectionStep {
+                    added: st.added.clone(),
+                    removed: st.removed.clone(),
+                    parameters: st.parameters,
+                    cv_rms_mm: st.cv_rms_mm,
+                })
+                .collect(),
+        }
+    }
+}
+
 /// The report.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Report {
@@ -79,6 +125,9 @@ pub struct Report {
     pub residuals_per_group: Vec<GroupResiduals>,
     /// Scaled singular values, largest first.
     pub singular_values: Vec<f64>,
+    /// The transmission-error selection, when one was asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub harmonics: Option<SelectionReport>,
 }
 
 fn stats(norms: &[f64]) -> (f64, f64) {
@@ -152,6 +201,7 @@ impl Report {
                 })
                 .collect(),
             singular_values: id.singular_values.clone(),
+            harmonics: None,
         }
     }
 

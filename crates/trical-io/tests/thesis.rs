@@ -3,7 +3,7 @@
 //! thesis): the laser-tracker row the error model was fitted on, for seeds the fit never
 //! saw, and the accuracy prediction against what the simulated campaigns then achieve.
 
-use trical_io::thesis::{ThesisCell, ThesisOptions, ThesisTexts, run, tracker_protocol};
+use trical_io::thesis::{Levers, ThesisCell, ThesisOptions, ThesisTexts, run, tracker_protocol};
 
 fn data(rel: &str) -> String {
     std::fs::read_to_string(format!("{}/../../data/{rel}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -107,6 +107,57 @@ fn the_prediction_from_the_plan_agrees_with_the_simulated_trical_campaigns() {
     assert!(
         inside >= 3,
         "{inside} of 4 achieved means inside the 5–95 % band"
+    );
+}
+
+#[test]
+fn tricals_protocol_matches_the_tracker_in_less_cell_time_than_the_thesis_protocol() {
+    // Issue 15, on seeds the protocol's levers were never looked at with (BENCHMARKS.md
+    // uses 1..5). Independent references: the thesis' tracker protocol on the same robot
+    // and the same validation poses, and the thesis' TriCal protocol on the same seed.
+    let c = cell();
+    let (mut ratios, mut predicted, mut achieved) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in [21u64, 22] {
+        let at = |levers| {
+            let out = tempfile::tempdir().unwrap();
+            let o = ThesisOptions {
+                seed,
+                levers,
+                ..ThesisOptions::default()
+            };
+            run(&c, &o, out.path(), &mut |_| {}).unwrap()
+        };
+        let (thesis, trical) = (at(Levers::default()), at(Levers::TRICAL));
+        assert_eq!(trical.measurements.len(), thesis.measurements.len());
+        assert!(
+            trical.cell_time_s <= thesis.cell_time_s,
+            "seed {seed}: {} s vs the thesis protocol's {} s",
+            trical.cell_time_s,
+            thesis.cell_time_s
+        );
+        // The same validation poses score both (measured on each run's robot state).
+        assert!(
+            trical.tracker.validation.poses == thesis.tracker.validation.poses,
+            "seed {seed}: the validation poses differ"
+        );
+        let sel = trical.selection.as_ref().unwrap();
+        assert!(!sel.accepted().is_empty(), "seed {seed}: {sel:?}");
+        assert!(thesis.selection.is_none());
+        assert!(
+            trical.trical_stats.mean < 0.75 * thesis.trical_stats.mean,
+            "seed {seed}: trical {:.4} vs thesis protocol {:.4}",
+            trical.trical_stats.mean,
+            thesis.trical_stats.mean
+        );
+        ratios.push(trical.trical_stats.mean / trical.tracker.tracker.mean);
+        predicted.push(trical.predicted.mean_mm);
+        achieved.push(trical.trical_stats.mean);
+    }
+    assert!(mean(&ratios) <= 1.1, "TriCal/tracker {ratios:?}");
+    let (p, a) = (mean(&predicted), mean(&achieved));
+    assert!(
+        (p - a).abs() <= 0.25 * a,
+        "predicted {p:.4} ({predicted:?}) vs achieved {a:.4} ({achieved:?})"
     );
 }
 
