@@ -596,6 +596,8 @@ def identify(
     max_iterations: int = 50,
     rank_tolerance: float = 1e-8,
     max_std_mm: float = 1.0,
+    harmonics: bool = False,
+    cv_folds: int = 5,
 ) -> IdentifyResult:
     """Identify the parameters of ``robot`` (the starting model, e.g. the nominal one)
     from TriCal ball ``measurements`` on ``artifact`` and/or tracker ``points``:
@@ -622,6 +624,10 @@ def identify(
     :param max_std_mm: a direction whose a-priori σ exceeds this (mm at the arm's
         reach: lengths in mm, angles × the arm's length, compliances × the arm's length
         × the joint's typical torque) is undetermined too.
+    :param harmonics: also identify the joints' transmission-error terms
+        (``theta<i>_sin1`` … ``theta<i>_cos2``) that cross-validation on held-out
+        measurements accepts; the report's ``harmonics`` gives the choice.
+    :param cv_folds: folds of that cross-validation (at least 2).
     :raises TypeError: no measurements at all, or ball measurements without an artifact.
     :raises ValueError: a parameter listed twice.
     :raises ModelError: an unknown parameter name.

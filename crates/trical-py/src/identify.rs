@@ -6,6 +6,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use trical_core::term_selection::CvOptions;
 use trical_core::{Identification, IdentifyOptions, ParamId, RobotModel};
 use trical_io::calibration::{self, CalibrationError, Data, Settings};
 
@@ -273,8 +274,11 @@ impl IdentifyResult {
 /// — physically scaled singular value below `rank_tolerance` × the largest, or an
 /// a-priori σ above `max_std_mm` (mm at the arm's reach: lengths in mm, angles times the
 /// arm's length) — raises IdentificationError naming its parameters, unless `truncate`
-/// asks for the truncated-SVD solution without those directions. The same pipeline as
-/// `trical identify` (trical_io::calibration), entered with the data in memory.
+/// asks for the truncated-SVD solution without those directions. `harmonics`: also
+/// identify the joints' transmission-error terms (`theta<i>_sin1..cos2`) that
+/// `cv_folds`-fold cross-validation on held-out measurements accepts; the report's
+/// `harmonics` gives the choice. The same pipeline as `trical identify`
+/// (trical_io::calibration), entered with the data in memory.
 ///
 /// Raises TypeError without measurements, or with ball measurements but no artifact;
 /// ValueError for a parameter listed twice; ModelError for an unknown parameter name;
@@ -284,7 +288,7 @@ impl IdentifyResult {
 #[pyfunction(name = "identify")]
 #[pyo3(signature = (robot, artifact=None, measurements=None, points=None, *,
     parameters=None, sigma_ball_mm=0.01, sigma_point_mm=0.015, truncate=false,
-    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0))]
+    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0, harmonics=false, cv_folds=5))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_py(
     py: Python<'_>,
@@ -299,6 +303,8 @@ pub fn identify_py(
     max_iterations: usize,
     rank_tolerance: f64,
     max_std_mm: f64,
+    harmonics: bool,
+    cv_folds: usize,
 ) -> PyResult<IdentifyResult> {
     let start = robot.get().model();
     // Enter the pipeline after its read step: the data are in memory already.
@@ -321,6 +327,10 @@ pub fn identify_py(
             truncate,
             ..IdentifyOptions::default()
         },
+        harmonics: harmonics.then_some(CvOptions {
+            folds: cv_folds,
+            ..CvOptions::default()
+        }),
     };
     let cal = py
         .detach(|| calibration::calibrate_data(&data, &settings))

@@ -182,6 +182,7 @@ pub fn predict_accuracy_py<'py>(
         sigma_point_mm: trical_core::observation::DEFAULT_SIGMA_POINT_MM,
         parameters: Some(params.clone()),
         options: trical_core::IdentifyOptions::default(),
+        harmonics: None,
     };
     let obs = calibration::observations(&data, &settings).map_err(pipeline_err)?;
     let o = PredictOptions {
