@@ -68,7 +68,7 @@ __version__: str
 """The version of the native module (the workspace's crate version)."""
 
 PARAMETER_NAMES: tuple[str, ...]
-"""The 48 parameter names in vector order (see :meth:`Robot.parameters`)."""
+"""The 72 parameter names in vector order (see :meth:`Robot.parameters`)."""
 
 DEFAULT_SIGMA_BALL_MM: float
 """Default σ of a TriCal ball equation, mm (0.01: the indicators' 1.8 µm and the robot's
@@ -270,8 +270,9 @@ class Robot:
         compliance); otherwise it runs the numerical solver."""
 
     def parameters(self) -> dict[str, float]:
-        """All 48 parameters by stable name, in vector order (``alpha0, a0, beta0,
-        theta1, d1, c1, …, base_x … base_gamma, tool_x … tool_gamma``), in their units:
+        """All 72 parameters by stable name, in vector order (``alpha0, a0, beta0,
+        theta1, d1, c1, …, base_x … base_gamma, tool_x … tool_gamma``, then each joint's
+        transmission-error terms ``theta1_sin1 … theta6_cos2``), in their units:
         mm for lengths and positions, degrees for angles, deg/Nm for compliances (see
         :meth:`parameter_units`)."""
 

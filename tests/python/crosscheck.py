@@ -214,8 +214,8 @@ FRAME_KEYS = ("x", "y", "z", "alpha", "beta", "gamma")
 
 
 def model_parameters(model: Model) -> dict[str, float]:
-    """The 48 parameters of a model dict (read with tomllib) by trical's names: mm, deg,
-    deg/Nm as in the file."""
+    """The 72 parameters of a model dict (read with tomllib) by trical's names: mm, deg,
+    deg/Nm as in the file (a joint without `harmonics_deg` has zero transmission terms)."""
     out: dict[str, float] = {}
     for i, j in enumerate(model["joints"]):
         alpha, a, beta, theta, d, c = joint_param_names(i)
@@ -229,6 +229,9 @@ def model_parameters(model: Model) -> dict[str, float]:
         vals = list(model[frame]["xyz_mm"]) + list(model[frame]["zyx_deg"])
         for k, v in zip(FRAME_KEYS, vals):
             out[f"{frame}_{k}"] = float(v)
+    for i, j in enumerate(model["joints"]):
+        for t, v in zip(("sin1", "cos1", "sin2", "cos2"), j.get("harmonics_deg", [0.0] * 4)):
+            out[f"theta{i + 1}_{t}"] = float(v)
     return out
 
 

@@ -61,7 +61,8 @@ def test_eighty_noise_free_poses_recover_table_5_1(
     calibrated = res.robot.parameters()
     start = nominal.parameters()
     untouched = [n for n in trical.PARAMETER_NAMES if n not in res.names]
-    assert len(untouched) == 48 - 31
+    assert len(trical.PARAMETER_NAMES) == 48 + 24  # MDH, base, tool; the transmission terms
+    assert len(untouched) == len(trical.PARAMETER_NAMES) - 31
     for n in untouched:
         assert calibrated[n] == start[n], n
     for n in res.names:

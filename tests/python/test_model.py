@@ -13,12 +13,15 @@ import trical
 from crosscheck import load_toml
 
 def expected_names() -> list[str]:
-    """The 48 names of docs/formats.md in vector order: joint blocks, base, tool."""
+    """The 72 names of docs/formats.md in vector order: joint blocks, base, tool, then
+    each joint's transmission-error terms."""
     out = []
     for i in range(6):
         out += [f"alpha{i}", f"a{i}", f"beta{i}", f"theta{i + 1}", f"d{i + 1}", f"c{i + 1}"]
     for frame in ("base", "tool"):
         out += [f"{frame}_{k}" for k in ("x", "y", "z", "alpha", "beta", "gamma")]
+    for i in range(1, 7):
+        out += [f"theta{i}_{t}" for t in ("sin1", "cos1", "sin2", "cos2")]
     return out
 
 
@@ -84,7 +87,7 @@ def test_parameters_match_the_file(model_path: Path) -> None:
     robot = trical.Robot.from_toml(model_path)
     params = robot.parameters()
     assert list(params) == expected_names()
-    assert len(params) == 48
+    assert len(params) == 72
     assert list(trical.PARAMETER_NAMES) == expected_names()
     f = load_toml(model_path)
     for i, j in enumerate(f["joints"]):

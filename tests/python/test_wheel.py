@@ -75,7 +75,7 @@ def test_the_wheel_works_in_a_fresh_venv(repo_root: Path, tmp_path: Path) -> Non
     got = json.loads(run.stdout)
     assert Path(got["file"]).resolve().is_relative_to(env_dir.resolve())
     assert got["version"] == trical.__version__
-    assert got["typed"] and got["stubs"] and got["n"] == 48
+    assert got["typed"] and got["stubs"] and got["n"] == 72
     # The same numbers as the package under test.
     here = trical.Robot.from_toml(model).fk(q)[:3, 3].tolist()
     assert got["xyz"] == pytest.approx(here, abs=1e-12)

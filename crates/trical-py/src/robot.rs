@@ -288,8 +288,9 @@ impl Robot {
         self.chain.is_analytic()
     }
 
-    /// All 48 parameters by their stable names (`alpha0`, `a0`, `beta0`, `theta1`, `d1`,
-    /// `c1`, …, `base_x` … `base_gamma`, `tool_x` … `tool_gamma`), in vector order, in
+    /// All 72 parameters by their stable names (`alpha0`, `a0`, `beta0`, `theta1`, `d1`,
+    /// `c1`, …, `base_x` … `base_gamma`, `tool_x` … `tool_gamma`, then `theta1_sin1` …
+    /// `theta6_cos2`), in vector order, in
     /// their outside units (mm, deg, deg/Nm; see `parameter_units`).
     fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
