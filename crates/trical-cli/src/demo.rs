@@ -22,7 +22,6 @@ use trical_core::observation::{
 };
 use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::sim::{self, Unmodelled};
-use trical_io::thesis::Levers;
 use trical_core::validate::{ArmVolume, ErrorStats, position_errors, stats};
 use trical_core::{
     Artifact, Chain, Identification, IdentifyOptions, Joints, ParamId, RobotModel, Workspace,
@@ -32,6 +31,7 @@ use trical_io::campaign::{self, CampaignSettings, Summary};
 use trical_io::plan_file::PlanFile;
 use trical_io::report::Report;
 use trical_io::sim::in_process::SimCell;
+use trical_io::thesis::Levers;
 
 /// The shipped files, embedded (`crate::data`) so the demo runs from any folder with the
 /// binary alone.
@@ -82,7 +82,13 @@ pub struct DemoArgs {
     pub protocol: ProtocolArg,
     /// With --thesis: the thesis' protocol with only these of trical's levers (to measure
     /// each alone; BENCHMARKS.md): plan-harmonics, identify-harmonics, accept.
-    #[arg(long, value_enum, value_delimiter = ',', requires = "thesis", conflicts_with = "protocol")]
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        requires = "thesis",
+        conflicts_with = "protocol"
+    )]
     pub levers: Option<Vec<LeverArg>>,
 }
 

@@ -13,8 +13,8 @@ use anyhow::bail;
 use trical_core::IdentifyOptions;
 use trical_core::Joints;
 use trical_core::observation::{DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM};
-use trical_core::term_selection::CvOptions;
 use trical_core::predict::{DEFAULT_DRAWS, Prediction, predict_from_fit};
+use trical_core::term_selection::CvOptions;
 use trical_io::calibration::{self, Calibration, CalibrationError, Inputs};
 
 use crate::exit;

@@ -23,8 +23,8 @@ pub mod plan;
 pub mod plan_tracker;
 pub mod predict;
 pub mod serial_chain;
-pub mod term_selection;
 pub mod sim;
+pub mod term_selection;
 pub mod tracker;
 pub mod validate;
 

@@ -247,7 +247,11 @@ pub fn select_harmonics(
     let mut steps = vec![
         start_step,
         CvStep {
-            added: pairs.iter().flatten().map(|p| p.name().to_string()).collect(),
+            added: pairs
+                .iter()
+                .flatten()
+                .map(|p| p.name().to_string())
+                .collect(),
             removed: Vec::new(),
             parameters: base.len() + 2 * pairs.len(),
             cv_rms_mm: best,

@@ -11,10 +11,10 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 use trical_core::model::check_joints_within_limits;
-use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
 use trical_core::observation::{
     DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
 };
+use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
 use trical_core::{
     Artifact, BallMeasurement, CoreError, Identification, IdentifyOptions, Observation, ParamId,
     PointMeasurement, RobotModel, identify,

@@ -19,6 +19,8 @@ use std::sync::atomic::AtomicBool;
 
 use trical_core::collision::CollisionModel;
 use trical_core::detmax::DetmaxOptions;
+use trical_core::model::Identify;
+use trical_core::params::harmonic_parameters;
 use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::plan_tracker::{ValidationOptions, tracker_plan, validation_poses};
 use trical_core::predict::Prediction;
@@ -26,8 +28,6 @@ use trical_core::sim::equivalent::EquivalentNoise;
 use trical_core::sim::error_model::ErrorModel;
 use trical_core::sim::physics::{CellPhysics, PhysicsOptions};
 use trical_core::sim::tracker::{TrackerPlacement, tracker_campaign};
-use trical_core::model::Identify;
-use trical_core::params::harmonic_parameters;
 use trical_core::term_selection::{CvOptions, TermSelection};
 use trical_core::validate::{ErrorStats, position_errors, stats};
 use trical_core::{
