@@ -1,0 +1,319 @@
+//! Cross-validated selection of transmission-error terms (issue 15) on synthetic point
+//! data: the truth is known, so what the selection accepts and what the identification
+//! then recovers are checked against the truth, not against the code's own output.
+
+mod common;
+
+use nalgebra::Vector3;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
+use trical_core::{
+    Chain, CoreError, IdentifyOptions, Joints, Observation, ParamId, ParamKind, RobotModel, Source,
+    identify,
+};
+
+/// σ of each coordinate of a point, mm (a tracker's).
+const SIGMA_MM: f64 = 0.015;
+
+/// The transmission errors of the truth, degrees `[s1, c1, s2, c2]` per joint: about
+/// 0.02° on every term of every joint, signs and sizes mixed.
+const TRUE_HARMONICS: [[f64; 4]; 6] = [
+    [0.020, -0.015, 0.012, 0.018],
+    [-0.018, 0.022, -0.014, 0.010],
+    [0.025, 0.012, 0.016, -0.020],
+    [-0.016, -0.020, 0.018, 0.014],
+    [0.022, 0.018, -0.012, -0.016],
+    [-0.020, 0.016, 0.020, -0.012],
+];
+
+/// The thesis robot (Table 5.1: geometric errors and compliances on the nominal model,
+/// all among the 31 identified parameters), with or without the transmission errors.
+fn truth(harmonics: bool) -> RobotModel {
+    let mut m = common::thesis();
+    if harmonics {
+        for (j, h) in m.joints.iter_mut().zip(TRUE_HARMONICS) {
+            j.harmonics_deg = h;
+        }
+    }
+    m.validate().unwrap();
+    m
+}
+
+/// `n` random joint sets inside the limits (10° margin), over the whole workspace.
+fn poses(model: &RobotModel, n: usize, rng: &mut StdRng) -> Vec<Joints> {
+    let chain = Chain::new(model);
+    (0..n)
+        .map(|_| common::random_q(&chain, rng, 10f64.to_radians()))
+        .collect()
+}
+
+/// Point observations of the truth's TCP at `qs`, with Gaussian noise of σ `noise` mm on
+/// each coordinate.
+fn observations(
+    truth: &RobotModel,
+    qs: &[Joints],
+    noise: f64,
+    rng: &mut StdRng,
+) -> Vec<Observation> {
+    let chain = Chain::new(truth);
+    let normal = Normal::new(0.0, noise).unwrap();
+    qs.iter()
+        .map(|q| {
+            let p = chain.tcp(q).p;
+            let e = Vector3::new(normal.sample(rng), normal.sample(rng), normal.sample(rng));
+            Observation {
+                q: *q,
+                r: Vector3::zeros(),
+                target: p + e,
+                payload_kg: None,
+                sigma_mm: SIGMA_MM,
+                source: Source::Point,
+            }
+        })
+        .collect()
+}
+
+/// Mean TCP position error (mm) of `model` against `truth` over `qs`.
+fn mean_error(model: &RobotModel, truth: &RobotModel, qs: &[Joints]) -> f64 {
+    let (c, t) = (Chain::new(model), Chain::new(truth));
+    qs.iter()
+        .map(|q| (c.tcp(q).p - t.tcp(q).p).norm())
+        .sum::<f64>()
+        / qs.len() as f64
+}
+
+fn cv() -> CvOptions {
+    // Three folds keep the debug build fast; the selection's rules do not depend on K.
+    CvOptions {
+        folds: 3,
+        ..CvOptions::default()
+    }
+}
+
+fn select(nominal: &RobotModel, obs: &[Observation], base: &[ParamId]) -> TermSelection {
+    select_harmonics(nominal, obs, base, &IdentifyOptions::default(), &cv()).unwrap()
+}
+
+#[test]
+fn harmonics_in_the_truth_are_accepted_and_recovered() {
+    let nominal = common::nominal();
+    let truth = truth(true);
+    let base = nominal.identified_parameters();
+    assert_eq!(base.len(), 31);
+    let mut rng = common::rng(1520);
+    let qs = poses(&nominal, 120, &mut rng);
+    let obs = observations(&truth, &qs, SIGMA_MM, &mut rng);
+    let sel = select(&nominal, &obs, &base);
+    let accepted = sel.accepted();
+    let names: Vec<_> = accepted.iter().map(|p| p.name()).collect();
+    println!("accepted {names:?}; steps {:#?}", sel.steps);
+    // Every joint has a transmission error of about 0.02° (≈ 0.2 mm at the arm's reach,
+    // 15 × the noise): the selection must take terms, and the base parameters stay first.
+    assert!(!accepted.is_empty(), "{:?}", sel.steps);
+    assert_eq!(&sel.params[..base.len()], &base[..]);
+    assert_eq!(sel.params.len(), base.len() + accepted.len());
+    assert_eq!(sel.folds, 3);
+    // Accepted terms come in (sin, cos) pairs of one joint and one order.
+    assert_eq!(accepted.len() % 2, 0, "{names:?}");
+    for pair in accepted.chunks(2) {
+        match (pair[0].kind(), pair[1].kind()) {
+            (ParamKind::Harmonic(j0, k0), ParamKind::Harmonic(j1, k1)) => {
+                assert!(j0 == j1 && k0 / 2 == k1 / 2 && k0 != k1, "{names:?}");
+            }
+            _ => panic!("{names:?}"),
+        }
+    }
+    // The selection said why: its held-out RMS fell from the start by at least min_gain.
+    let first = &sel.steps[0];
+    let last = sel.steps.last().unwrap();
+    assert_eq!(first.parameters, base.len());
+    assert_eq!(last.parameters, sel.params.len());
+    assert!(
+        last.cv_rms_mm <= first.cv_rms_mm * (1.0 - cv().min_gain),
+        "{:?}",
+        sel.steps
+    );
+    // The held-out RMS of the true model is the noise, √3 σ per point: the selected model
+    // must come near it, the base model (which cannot represent the ripple) must not.
+    let noise_rms = 3f64.sqrt() * SIGMA_MM;
+    assert!(last.cv_rms_mm < 1.5 * noise_rms, "{:?}", sel.steps);
+    assert!(first.cv_rms_mm > 3.0 * noise_rms, "{:?}", sel.steps);
+
+    // Identify with the selection: every coefficient comes back within 4 σ of the truth.
+    // On joints 1–5 σ is small against the coefficient (so the check has teeth); joint 6
+    // turns a TCP only 30 mm off its axis, where 0.02° is 0.01 mm, below the noise, so its
+    // terms are determined only to about 0.005°.
+    let fit = identify(&nominal, &obs, &sel.params, &IdentifyOptions::default()).unwrap();
+    assert!(fit.converged);
+    let mut recovered = 0;
+    for e in fit.estimates.iter() {
+        let ParamKind::Harmonic(j, k) = e.id.kind() else {
+            continue;
+        };
+        let want = TRUE_HARMONICS[j][k];
+        println!(
+            "{}: {:.5} ± {:.5} (truth {want})",
+            e.id, e.identified, e.std
+        );
+        if j < 5 {
+            assert!(e.std < 0.25 * want.abs(), "{}: σ {} vs {want}", e.id, e.std);
+        }
+        assert!(
+            (e.identified - want).abs() < 4.0 * e.std,
+            "{}: identified {} ± {}, truth {want}",
+            e.id,
+            e.identified,
+            e.std
+        );
+        recovered += 1;
+    }
+    assert_eq!(recovered, accepted.len());
+    // And the point of it all: on fresh poses over the workspace, the calibration with
+    // the accepted terms is far closer to the truth than the 31-parameter one.
+    let base_fit = identify(&nominal, &obs, &base, &IdentifyOptions::default()).unwrap();
+    let fresh = poses(&nominal, 200, &mut rng);
+    let (with, without) = (
+        mean_error(&fit.model, &truth, &fresh),
+        mean_error(&base_fit.model, &truth, &fresh),
+    );
+    println!("fresh poses: {with:.4} mm with the terms, {without:.4} mm without");
+    assert!(with < 0.5 * without, "{with} vs {without}");
+}
+
+#[test]
+fn without_harmonics_in_the_truth_no_term_is_accepted() {
+    // The 31 parameters represent this truth exactly: extra terms can only fit noise, and
+    // cross-validation must see that they do not help on held-out points.
+    let nominal = common::nominal();
+    let truth = truth(false);
+    let base = nominal.identified_parameters();
+    for seed in [1521, 1522] {
+        let mut rng = common::rng(seed);
+        let qs = poses(&nominal, 120, &mut rng);
+        let obs = observations(&truth, &qs, SIGMA_MM, &mut rng);
+        let sel = select(&nominal, &obs, &base);
+        assert!(
+            sel.accepted().is_empty(),
+            "seed {seed}: accepted {:?}; steps {:?}",
+            sel.accepted(),
+            sel.steps
+        );
+        assert_eq!(sel.params, base);
+        assert_eq!(sel.steps.len(), 1, "{:?}", sel.steps);
+        assert_eq!(sel.steps[0].parameters, base.len());
+        // The start's held-out RMS is the noise's (√3 σ per point), give or take the fit.
+        let noise_rms = 3f64.sqrt() * SIGMA_MM;
+        let r = sel.steps[0].cv_rms_mm;
+        assert!(
+            r > 0.8 * noise_rms && r < 1.3 * noise_rms,
+            "{r} vs {noise_rms}"
+        );
+    }
+}
+
+#[test]
+fn one_joint_with_a_ripple_gets_its_terms() {
+    // Only joint 2 has a once-per-turn error (0.03°): its pair must be among the
+    // accepted, and its value recovered.
+    let nominal = common::nominal();
+    let mut truth = truth(false);
+    truth.joints[1].harmonics_deg = [0.03, -0.025, 0.0, 0.0];
+    let base = nominal.identified_parameters();
+    let mut rng = common::rng(1523);
+    let qs = poses(&nominal, 120, &mut rng);
+    let obs = observations(&truth, &qs, SIGMA_MM, &mut rng);
+    let sel = select(&nominal, &obs, &base);
+    let names: Vec<_> = sel.accepted().iter().map(|p| p.name()).collect();
+    println!("accepted {names:?}; steps {:#?}", sel.steps);
+    assert!(
+        names.contains(&"theta2_sin1") && names.contains(&"theta2_cos1"),
+        "{names:?}"
+    );
+    let fit = identify(&nominal, &obs, &sel.params, &IdentifyOptions::default()).unwrap();
+    for e in &fit.estimates {
+        if let ParamKind::Harmonic(j, k) = e.id.kind() {
+            let want = truth.joints[j].harmonics_deg[k];
+            assert!(
+                (e.identified - want).abs() < 4.0 * e.std + 1e-4,
+                "{}: identified {} ± {}, truth {want}",
+                e.id,
+                e.identified,
+                e.std
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_cv_options_are_refused_naming_the_field() {
+    let nominal = common::nominal();
+    let base = nominal.identified_parameters();
+    let mut rng = common::rng(1524);
+    let qs = poses(&nominal, 40, &mut rng);
+    let obs = observations(&truth(true), &qs, SIGMA_MM, &mut rng);
+    let cases = [
+        (
+            CvOptions {
+                folds: 1,
+                ..CvOptions::default()
+            },
+            "folds",
+        ),
+        (
+            CvOptions {
+                folds: 0,
+                ..CvOptions::default()
+            },
+            "folds",
+        ),
+        (
+            CvOptions {
+                min_gain: 1.5,
+                ..CvOptions::default()
+            },
+            "min_gain",
+        ),
+        (
+            CvOptions {
+                min_gain: 1.0,
+                ..CvOptions::default()
+            },
+            "min_gain",
+        ),
+        (
+            CvOptions {
+                min_gain: -0.1,
+                ..CvOptions::default()
+            },
+            "min_gain",
+        ),
+        (
+            CvOptions {
+                min_gain: f64::NAN,
+                ..CvOptions::default()
+            },
+            "min_gain",
+        ),
+    ];
+    for (opts, field) in cases {
+        assert!(opts.validate().is_err(), "{opts:?}");
+        match select_harmonics(&nominal, &obs, &base, &IdentifyOptions::default(), &opts) {
+            Err(CoreError::InvalidOption { name, reason }) => {
+                assert_eq!(name, field, "{opts:?}: {reason}");
+                assert!(!reason.is_empty());
+            }
+            other => panic!("{opts:?}: expected InvalidOption, got {other:?}"),
+        }
+    }
+    assert!(CvOptions::default().validate().is_ok());
+    // Bad identification options are refused too, before any fit.
+    let bad = IdentifyOptions {
+        max_iterations: 0,
+        ..IdentifyOptions::default()
+    };
+    match select_harmonics(&nominal, &obs, &base, &bad, &cv()) {
+        Err(CoreError::InvalidOption { name, .. }) => assert_eq!(name, "max_iterations"),
+        other => panic!("expected InvalidOption, got {other:?}"),
+    }
+}
