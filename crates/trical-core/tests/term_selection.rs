@@ -7,6 +7,7 @@ mod common;
 use nalgebra::Vector3;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
+use trical_core::params::harmonic_parameters;
 use trical_core::term_selection::{CvOptions, TermSelection, select_harmonics};
 use trical_core::{
     Chain, CoreError, IdentifyOptions, Joints, Observation, ParamId, ParamKind, RobotModel, Source,
@@ -84,11 +85,7 @@ fn mean_error(model: &RobotModel, truth: &RobotModel, qs: &[Joints]) -> f64 {
 }
 
 fn cv() -> CvOptions {
-    // Three folds keep the debug build fast; the selection's rules do not depend on K.
-    CvOptions {
-        folds: 3,
-        ..CvOptions::default()
-    }
+    CvOptions::default()
 }
 
 fn select(nominal: &RobotModel, obs: &[Observation], base: &[ParamId]) -> TermSelection {
@@ -113,7 +110,7 @@ fn harmonics_in_the_truth_are_accepted_and_recovered() {
     assert!(!accepted.is_empty(), "{:?}", sel.steps);
     assert_eq!(&sel.params[..base.len()], &base[..]);
     assert_eq!(sel.params.len(), base.len() + accepted.len());
-    assert_eq!(sel.folds, 3);
+    assert_eq!(sel.folds, CvOptions::default().folds);
     // Accepted terms come in (sin, cos) pairs of one joint and one order.
     assert_eq!(accepted.len() % 2, 0, "{names:?}");
     for pair in accepted.chunks(2) {
@@ -316,4 +313,74 @@ fn bad_cv_options_are_refused_naming_the_field() {
         Err(CoreError::InvalidOption { name, .. }) => assert_eq!(name, "max_iterations"),
         other => panic!("expected InvalidOption, got {other:?}"),
     }
+}
+
+/// Held-out RMS (mm) of identifying `params` with K interleaved folds (observation k in
+/// fold k mod K), written out here from the definition.
+fn cv_rms(nominal: &RobotModel, obs: &[Observation], params: &[ParamId], folds: usize) -> f64 {
+    let mut ss = 0.0;
+    for f in 0..folds {
+        let train: Vec<Observation> = obs
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| k % folds != f)
+            .map(|(_, o)| *o)
+            .collect();
+        let fit = identify(nominal, &train, params, &IdentifyOptions::default()).unwrap();
+        let chain = Chain::new(&fit.model);
+        for (_, o) in obs.iter().enumerate().filter(|(k, _)| k % folds == f) {
+            ss += (o.target - chain.tcp(&o.q).p).norm_squared();
+        }
+    }
+    (ss / obs.len() as f64).sqrt()
+}
+
+#[test]
+#[ignore = "bug: backward elimination removes a pair only when that lowers the CV RMS by min_gain, so pairs CV does not show helping stay (22 zero-truth terms kept, fresh-pose error 40 % worse)"]
+fn pairs_that_do_not_help_are_not_kept() {
+    // Only joint 2 has a ripple. By the selection's own criterion (held-out RMS, folds
+    // k mod K, written out above) the model with joint 2's pair alone beats the model with
+    // every pair by more than min_gain; the selection must then not keep every pair.
+    let nominal = common::nominal();
+    let mut truth = truth(false);
+    truth.joints[1].harmonics_deg = [0.03, -0.025, 0.0, 0.0];
+    let base = nominal.identified_parameters();
+    let mut rng = common::rng(1523);
+    let qs = poses(&nominal, 120, &mut rng);
+    let obs = observations(&truth, &qs, SIGMA_MM, &mut rng);
+    let mut pair = base.clone();
+    pair.extend([
+        ParamId::parse("theta2_sin1").unwrap(),
+        ParamId::parse("theta2_cos1").unwrap(),
+    ]);
+    let mut all = base.clone();
+    all.extend(harmonic_parameters(&[0, 1, 2, 3, 4, 5]));
+    let folds = cv().folds;
+    let (cv_pair, cv_all) = (
+        cv_rms(&nominal, &obs, &pair, folds),
+        cv_rms(&nominal, &obs, &all, folds),
+    );
+    println!("CV RMS: joint 2's pair {cv_pair:.5} mm, every pair {cv_all:.5} mm");
+    assert!(
+        cv_pair < cv_all * (1.0 - cv().min_gain),
+        "{cv_pair} vs {cv_all}"
+    );
+    // And the extra terms cost accuracy where it matters: on fresh poses.
+    let fresh = poses(&nominal, 300, &mut rng);
+    let fit_pair = identify(&nominal, &obs, &pair, &IdentifyOptions::default()).unwrap();
+    let sel = select(&nominal, &obs, &base);
+    let fit_sel = identify(&nominal, &obs, &sel.params, &IdentifyOptions::default()).unwrap();
+    let (e_pair, e_sel) = (
+        mean_error(&fit_pair.model, &truth, &fresh),
+        mean_error(&fit_sel.model, &truth, &fresh),
+    );
+    println!("fresh poses: {e_pair:.5} mm with joint 2's pair, {e_sel:.5} mm with the selection");
+    let names: Vec<_> = sel.accepted().iter().map(|p| p.name()).collect();
+    assert_eq!(
+        names,
+        ["theta2_sin1", "theta2_cos1"],
+        "steps {:?}",
+        sel.steps
+    );
+    assert!(e_sel < 1.1 * e_pair, "{e_sel} vs {e_pair}");
 }
