@@ -331,6 +331,12 @@ fn ik_of_a_model_with_harmonics_reproduces_the_target() {
     check_ik_round_trips(&small_harmonics(&nominal), 1508, 25);
     // The thesis model: compliance and harmonics.
     check_ik_round_trips(&small_harmonics(&common::thesis()), 1509, 25);
+    // Large transmission errors (up to 0.8° per term, near the file's limit of 1°): the
+    // seeds of the rigid projection are further off, Newton still gets there.
+    let mut rng = common::rng(1512);
+    for m in random_models(&mut rng, 0.8).iter().take(2) {
+        check_ik_round_trips(m, 1513, 15);
+    }
 }
 
 #[test]
@@ -518,4 +524,25 @@ fn the_thesis_model_parameters_are_still_43_without_harmonics() {
         !ids.iter()
             .any(|p| matches!(p.kind(), ParamKind::Harmonic(..)))
     );
+}
+
+#[test]
+#[ignore = "bug: Chain::configuration takes θ = q + offset, without the transmission error h(q), so near a branch boundary it flags the arm the model does not have"]
+fn configuration_flags_are_those_of_the_joint_angles_with_harmonics() {
+    // The reference is the same arm at this pose without harmonics: the offsets moved by
+    // h(q) (an analytic model, whose flags are of its true joint angles).
+    let mut model = common::nominal();
+    model.joints[4].harmonics_deg = [0.0, 0.05, 0.0, 0.0];
+    let chain = Chain::new(&model);
+    let off5 = model.joints[4].theta_offset_deg.to_radians();
+    // θ5 without h is −0.02°, with h (≈ +0.05° near q5 = 0) it is +0.03°: the other wrist.
+    let q = [0.3, -1.4, 0.6, 0.7, -off5 - 0.02f64.to_radians(), 0.2];
+    let mut frozen = model.clone();
+    for (i, j) in frozen.joints.iter_mut().enumerate() {
+        j.theta_offset_deg += closed_form_h(&j.harmonics_deg, q[i]);
+        j.harmonics_deg = [0.0; 4];
+    }
+    let want = Chain::new(&frozen).configuration(&q).unwrap();
+    let got = chain.configuration(&q).unwrap();
+    assert_eq!(got, want, "flags of {q:?}");
 }
