@@ -384,3 +384,63 @@ fn pairs_that_do_not_help_are_not_kept() {
     );
     assert!(e_sel < 1.1 * e_pair, "{e_sel} vs {e_pair}");
 }
+
+#[test]
+fn too_little_data_is_refused_with_what_to_do() {
+    let nominal = common::nominal();
+    let base = nominal.identified_parameters();
+    let mut rng = common::rng(1525);
+    let qs = poses(&nominal, 14, &mut rng);
+    let obs = observations(&truth(true), &qs, SIGMA_MM, &mut rng);
+    // 14 points (42 equations) determine the 31 parameters, but with one of 5 folds out
+    // (11 points, 33 equations, and fewer directions) the fit of a fold is short: the
+    // error names the folds and says what to do.
+    let sel = select_harmonics(&nominal, &obs, &base, &IdentifyOptions::default(), &cv());
+    assert!(
+        identify(&nominal, &obs, &base, &IdentifyOptions::default()).is_ok(),
+        "the starting parameters must be determined on all 14 points for this case"
+    );
+    match sel {
+        Err(CoreError::InvalidOption { name, reason }) => {
+            assert_eq!(name, "folds");
+            assert!(reason.contains("fewer folds"), "{reason}");
+        }
+        other => panic!("expected InvalidOption(folds), got {other:?}"),
+    }
+    // 8 points cannot determine 31 parameters at all: the identification's own error.
+    match select_harmonics(&nominal, &obs[..8], &base, &IdentifyOptions::default(), &cv()) {
+        Err(CoreError::TooFewMeasurements {
+            equations,
+            parameters,
+        }) => assert_eq!((equations, parameters), (24, 31)),
+        other => panic!("expected TooFewMeasurements, got {other:?}"),
+    }
+    // No data at all: an error, not a NaN RMS.
+    assert!(select_harmonics(&nominal, &[], &base, &IdentifyOptions::default(), &cv()).is_err());
+}
+
+#[test]
+fn a_non_finite_observation_is_refused_not_selected_around() {
+    let nominal = common::nominal();
+    let base = nominal.identified_parameters();
+    let mut rng = common::rng(1526);
+    let qs = poses(&nominal, 60, &mut rng);
+    let mut obs = observations(&truth(true), &qs, SIGMA_MM, &mut rng);
+    obs[17].target.y = f64::NAN;
+    match select_harmonics(&nominal, &obs, &base, &IdentifyOptions::default(), &cv()) {
+        Err(CoreError::NotFinite { .. }) => {}
+        other => panic!("expected NotFinite, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_selection_is_deterministic() {
+    let nominal = common::nominal();
+    let base = nominal.identified_parameters();
+    let mut rng = common::rng(1527);
+    let qs = poses(&nominal, 80, &mut rng);
+    let obs = observations(&truth(true), &qs, SIGMA_MM, &mut rng);
+    let a = select(&nominal, &obs, &base);
+    let b = select(&nominal, &obs, &base);
+    assert_eq!(a, b);
+}
