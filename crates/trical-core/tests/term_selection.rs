@@ -408,7 +408,13 @@ fn too_little_data_is_refused_with_what_to_do() {
         other => panic!("expected InvalidOption(folds), got {other:?}"),
     }
     // 8 points cannot determine 31 parameters at all: the identification's own error.
-    match select_harmonics(&nominal, &obs[..8], &base, &IdentifyOptions::default(), &cv()) {
+    match select_harmonics(
+        &nominal,
+        &obs[..8],
+        &base,
+        &IdentifyOptions::default(),
+        &cv(),
+    ) {
         Err(CoreError::TooFewMeasurements {
             equations,
             parameters,
@@ -443,4 +449,60 @@ fn the_selection_is_deterministic() {
     let a = select(&nominal, &obs, &base);
     let b = select(&nominal, &obs, &base);
     assert_eq!(a, b);
+}
+
+#[test]
+fn on_the_thesis_ball_poses_the_terms_pay_over_the_workspace() {
+    // The case: TriCal's 80 centred poses at the four balls (indicator noise
+    // 3 µm per axis), the workspace judged on fresh poses everywhere. With the ripple in
+    // the truth the accepted terms must cut the error over the workspace; without it,
+    // nothing is accepted.
+    use trical_core::observation::ball_observations;
+    use trical_core::sim::{self, Noise, PoseSpread};
+    let art = trical_core::Artifact::from_toml_str(
+        &std::fs::read_to_string(common::data("artifacts/thesis-4ball.toml")).unwrap(),
+    )
+    .unwrap();
+    let nominal = common::nominal();
+    let base = nominal.identified_parameters();
+    let opts = IdentifyOptions::default();
+    for (harmonics, seed) in [(true, 1528), (false, 1529)] {
+        let truth = truth(harmonics);
+        let meas =
+            sim::ball_measurements(&truth, &art, 20, &PoseSpread::default(), &Noise::NONE, seed)
+                .unwrap();
+        assert_eq!(meas.len(), 80);
+        let mut rng = common::rng(seed);
+        let normal = Normal::new(0.0, 0.003).unwrap();
+        let noisy: Vec<_> = meas
+            .iter()
+            .map(|m| {
+                let mut m = *m;
+                for a in 0..3 {
+                    m.r[a] += normal.sample(&mut rng);
+                }
+                m
+            })
+            .collect();
+        let obs = ball_observations(&art, &noisy, 0.01).unwrap();
+        let sel = select_harmonics(&nominal, &obs, &base, &opts, &cv()).unwrap();
+        let fresh = poses(&nominal, 300, &mut rng);
+        let with = identify(&nominal, &obs, &sel.params, &opts).unwrap();
+        let without = identify(&nominal, &obs, &base, &opts).unwrap();
+        let (e_with, e_without) = (
+            mean_error(&with.model, &truth, &fresh),
+            mean_error(&without.model, &truth, &fresh),
+        );
+        println!(
+            "harmonics {harmonics}: {} terms, fresh poses {e_with:.4} mm vs {e_without:.4} mm",
+            sel.accepted().len()
+        );
+        if harmonics {
+            assert!(!sel.accepted().is_empty(), "{:?}", sel.steps);
+            assert!(e_with < 0.2 * e_without, "{e_with} vs {e_without}");
+        } else {
+            assert!(sel.accepted().is_empty(), "{:?}", sel.steps);
+            assert_eq!(sel.params, base);
+        }
+    }
 }
