@@ -367,7 +367,10 @@ impl Chain {
     /// solutions have no flags).
     pub fn configuration(&self, q: &Joints) -> Result<Config> {
         let (proj, solver) = self.near_solver()?;
-        let th: [f64; 6] = std::array::from_fn(|i| q[i] + proj.links[i].offset);
+        // The model's joint angles (transmission errors included) on the projection.
+        let th: [f64; 6] = std::array::from_fn(|i| {
+            proj.links[i].offset + self.links[i].joint_angle(q[i]) - self.links[i].offset
+        });
         match solver {
             Solver::Spherical(g) => Ok(spherical_configuration(&proj, &g, &th)),
             Solver::Ur(g) => Ok(ur::configuration(

@@ -8,8 +8,8 @@
 //! each pair of them costs degrees of freedom the data may not support. So they are
 //! accepted by K-fold cross-validation on held-out measurements: every (joint, order)
 //! pair the data determine, as one block, only if the block lowers the held-out RMS by
-//! [`CvOptions::min_gain`]; then backward elimination of single pairs while dropping one
-//! lowers it by as much. Backward, not forward: every reducer has the error, and a model
+//! [`CvOptions::min_gain`]; then backward elimination of single pairs while a removal
+//! lowers the held-out RMS. Backward, not forward: every reducer has the error, and a model
 //! with some joints' ripple and not others' was seen to carry the missing ones, wrongly,
 //! into the rest of the workspace (BENCHMARKS.md, the protocol levers).
 //!
@@ -138,7 +138,7 @@ fn cv_rms(
             obs.iter()
                 .enumerate()
                 .filter(|(k, _)| k % folds != f)
-                .map(|(_, o)| o.clone()),
+                .map(|(_, o)| *o),
         );
         let fit = match identify(start, train, params, opts) {
             Ok(fit) => fit,
@@ -164,10 +164,104 @@ fn in_pairs(pairs: &[[ParamId; 2]], p: ParamId) -> Option<usize> {
     pairs.iter().position(|pair| pair.contains(&p))
 }
 
+/// The candidate pairs the data determine with every other: pairs an undetermined
+/// direction names are dropped (the last one when none is named but a fold is
+/// undetermined), and the cross-validated RMS of the rest. None: no pair is left.
+fn determined_pairs(
+    start: &RobotModel,
+    obs: &[Observation],
+    base: &[ParamId],
+    opts: &IdentifyOptions,
+    cv: &CvOptions,
+    pairs: &mut Vec<[ParamId; 2]>,
+    train: &mut Vec<Observation>,
+) -> Result<Option<f64>> {
+    loop {
+        if pairs.is_empty() {
+            return Ok(None);
+        }
+        let params = with_pairs(base, pairs);
+        match identify(start, obs, &params, opts) {
+            Err(CoreError::RankDeficient { unidentifiable }) => {
+                let named = unidentifiable
+                    .iter()
+                    .filter_map(|n| ParamId::from_name(n))
+                    .find_map(|p| in_pairs(pairs, p));
+                match named {
+                    Some(i) => {
+                        pairs.remove(i);
+                    }
+                    None => return Err(CoreError::RankDeficient { unidentifiable }),
+                }
+            }
+            Err(CoreError::TooFewMeasurements { .. }) => {
+                pairs.pop();
+            }
+            Err(e) => return Err(e),
+            Ok(_) => match cv_rms(start, obs, &params, opts, cv.folds, train)? {
+                Some(r) => return Ok(Some(r)),
+                // Determined on all data, not with a fold out: the last pair goes.
+                None => {
+                    pairs.pop();
+                }
+            },
+        }
+    }
+}
+
+/// `base` and the pairs' parameters, in that order.
+fn with_pairs(base: &[ParamId], pairs: &[[ParamId; 2]]) -> Vec<ParamId> {
+    let mut p = base.to_vec();
+    p.extend(pairs.iter().flatten());
+    p
+}
+
+/// Backward elimination, greedy on the cross-validated RMS: remove the pair whose removal
+/// lowers it most, while some removal lowers it at all. One step per removal into
+/// `steps`. (Requiring each kept pair to pay `min_gain` was tried too and removed pairs
+/// whose absence the workspace then showed: BENCHMARKS.md, "trical's TriCal protocol".)
+#[allow(clippy::too_many_arguments)]
+fn eliminate(
+    start: &RobotModel,
+    obs: &[Observation],
+    base: &[ParamId],
+    opts: &IdentifyOptions,
+    cv: &CvOptions,
+    pairs: &mut Vec<[ParamId; 2]>,
+    mut best: f64,
+    steps: &mut Vec<CvStep>,
+    train: &mut Vec<Observation>,
+) -> Result<()> {
+    loop {
+        let mut round: Option<(usize, f64)> = None;
+        for i in 0..pairs.len() {
+            let mut trial = pairs.clone();
+            trial.remove(i);
+            if let Some(r) = cv_rms(start, obs, &with_pairs(base, &trial), opts, cv.folds, train)? {
+                if round.is_none_or(|(_, b)| r < b) {
+                    round = Some((i, r));
+                }
+            }
+        }
+        match round {
+            Some((i, r)) if r < best => {
+                let gone = pairs.remove(i);
+                best = r;
+                steps.push(CvStep {
+                    added: Vec::new(),
+                    removed: gone.iter().map(|p| p.name().to_string()).collect(),
+                    parameters: base.len() + 2 * pairs.len(),
+                    cv_rms_mm: r,
+                });
+            }
+            _ => return Ok(()),
+        }
+    }
+}
+
 /// The selection (module docs): every candidate pair the data determine, kept as a block
 /// only if it lowers the cross-validated RMS by [`CvOptions::min_gain`]; then backward
-/// elimination, dropping the pair whose removal lowers the cross-validated RMS most, while
-/// that lowers it by `min_gain`.
+/// elimination ([`eliminate`]) while a removal lowers it.
 ///
 /// Errors: the options ([`CvOptions::validate`], [`IdentifyOptions::validate`]); `base`
 /// itself undetermined ([`CoreError::RankDeficient`], as [`identify`] says it), also with
@@ -193,100 +287,40 @@ pub fn select_harmonics(
             ),
         });
     };
-    let with = |pairs: &[[ParamId; 2]]| {
-        let mut p = base.to_vec();
-        p.extend(pairs.iter().flatten());
-        p
-    };
-    let start_step = CvStep {
+    let mut steps = vec![CvStep {
         added: Vec::new(),
         removed: Vec::new(),
         parameters: base.len(),
         cv_rms_mm: base_rms,
-    };
-    // The pairs the data determine: drop those an undetermined direction names.
-    let mut pairs = candidate_pairs(base);
-    let full_rms = loop {
-        if pairs.is_empty() {
-            break None;
-        }
-        match identify(start, obs, &with(&pairs), opts) {
-            Err(CoreError::RankDeficient { unidentifiable }) => {
-                let named = unidentifiable
-                    .iter()
-                    .filter_map(|n| ParamId::from_name(n))
-                    .find_map(|p| in_pairs(&pairs, p));
-                match named {
-                    Some(i) => {
-                        pairs.remove(i);
-                    }
-                    None => return Err(CoreError::RankDeficient { unidentifiable }),
-                }
-            }
-            Err(CoreError::TooFewMeasurements { .. }) => {
-                pairs.pop();
-            }
-            Err(e) => return Err(e),
-            Ok(_) => match cv_rms(start, obs, &with(&pairs), opts, cv.folds, &mut train)? {
-                Some(r) => break Some(r),
-                // Determined on all data, not with a fold out: the last pair goes.
-                None => {
-                    pairs.pop();
-                }
-            },
-        }
-    };
+    }];
     let rejected = |steps| TermSelection {
         params: base.to_vec(),
         steps,
         folds: cv.folds,
     };
-    let Some(mut best) = full_rms.filter(|r| *r <= base_rms * (1.0 - cv.min_gain)) else {
-        return Ok(rejected(vec![start_step]));
+    let mut pairs = candidate_pairs(base);
+    let full = determined_pairs(start, obs, base, opts, cv, &mut pairs, &mut train)?;
+    let Some(best) = full.filter(|r| *r <= base_rms * (1.0 - cv.min_gain)) else {
+        return Ok(rejected(steps));
     };
-    let mut steps = vec![
-        start_step,
-        CvStep {
-            added: pairs
-                .iter()
-                .flatten()
-                .map(|p| p.name().to_string())
-                .collect(),
-            removed: Vec::new(),
-            parameters: base.len() + 2 * pairs.len(),
-            cv_rms_mm: best,
-        },
-    ];
-    loop {
-        let mut round: Option<(usize, f64)> = None;
-        for i in 0..pairs.len() {
-            let mut trial = pairs.clone();
-            trial.remove(i);
-            if let Some(r) = cv_rms(start, obs, &with(&trial), opts, cv.folds, &mut train)? {
-                if round.is_none_or(|(_, b)| r < b) {
-                    round = Some((i, r));
-                }
-            }
-        }
-        match round {
-            Some((i, r)) if r <= best * (1.0 - cv.min_gain) => {
-                let gone = pairs.remove(i);
-                best = r;
-                steps.push(CvStep {
-                    added: Vec::new(),
-                    removed: gone.iter().map(|p| p.name().to_string()).collect(),
-                    parameters: base.len() + 2 * pairs.len(),
-                    cv_rms_mm: r,
-                });
-            }
-            _ => break,
-        }
-    }
+    steps.push(CvStep {
+        added: pairs
+            .iter()
+            .flatten()
+            .map(|p| p.name().to_string())
+            .collect(),
+        removed: Vec::new(),
+        parameters: base.len() + 2 * pairs.len(),
+        cv_rms_mm: best,
+    });
+    eliminate(
+        start, obs, base, opts, cv, &mut pairs, best, &mut steps, &mut train,
+    )?;
     if pairs.is_empty() {
         return Ok(rejected(steps));
     }
     Ok(TermSelection {
-        params: with(&pairs),
+        params: with_pairs(base, &pairs),
         steps,
         folds: cv.folds,
     })

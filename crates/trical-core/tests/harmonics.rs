@@ -527,7 +527,6 @@ fn the_thesis_model_parameters_are_still_43_without_harmonics() {
 }
 
 #[test]
-#[ignore = "bug: Chain::configuration takes θ = q + offset, without the transmission error h(q), so near a branch boundary it flags the arm the model does not have"]
 fn configuration_flags_are_those_of_the_joint_angles_with_harmonics() {
     // The reference is the same arm at this pose without harmonics: the offsets moved by
     // h(q) (an analytic model, whose flags are of its true joint angles).

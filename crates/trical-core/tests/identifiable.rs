@@ -49,6 +49,7 @@ fn ur_like() -> RobotModel {
         theta_offset_deg: 0.0,
         d_mm: d[i],
         compliance_deg_per_nm: 0.0,
+        harmonics_deg: [0.0; 4],
         limits_deg: [-360.0, 360.0],
         mass_kg: mass[i],
         com_mm: com[i],
