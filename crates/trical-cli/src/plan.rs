@@ -47,11 +47,21 @@ pub struct PlanArgs {
     /// `trical plan validation`); default: the plan's own poses.
     #[arg(long, value_name = "FILE")]
     validation: Option<PathBuf>,
+    /// Plan for an identification with the joints' transmission errors
+    /// (`trical identify --harmonics`): O1 over the model's parameters and every joint's
+    /// `theta<i>_sin1..cos2`, and the prediction over them all.
+    #[arg(long)]
+    harmonics: bool,
 }
 
 /// Run `trical plan`.
 pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     let model = trical_io::read_robot(&a.robot)?;
+    let model = if a.harmonics {
+        model.with_harmonics_identified()
+    } else {
+        model
+    };
     let artifact = trical_io::read_artifact(&a.artifact)?;
     let cell = Cell::read(&a.cell)?;
     // Inputs of the prediction are read before the work, so a bad file costs nothing.

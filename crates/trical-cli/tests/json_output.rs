@@ -590,3 +590,62 @@ fn demo_thesis_trical_protocol_writes_what_it_reports() {
     assert_eq!(c, 1, "{e}");
     assert!(e.contains("--levers") && e.contains("--protocol"), "{e}");
 }
+
+/// `trical plan --harmonics`: the plan is for an identification with every joint's
+/// transmission terms, so its prediction lists their σ; and because the error model's
+/// robot has that ripple, modelling it predicts a smaller error than the plain plan does
+/// (the linearised prediction of docs/prediction.md, fed by data/sim/thesis-errors.toml).
+#[test]
+fn plan_for_harmonics_predicts_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let (robot, artifact, cell) = (
+        data("robots/kr6-r700-sixx.toml"),
+        data("artifacts/thesis-4ball.toml"),
+        data("cells/thesis-cell.toml"),
+    );
+    let run = |extra: &[&str]| {
+        let out = dir.path().join("plan.json");
+        let mut args = vec![
+            "plan",
+            "--robot",
+            s(&robot),
+            "--artifact",
+            s(&artifact),
+            "--cell",
+            s(&cell),
+            "--pool",
+            "2000",
+            "--out",
+            s(&out),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let (c, o, e) = trical(&args);
+        assert_eq!(c, 0, "{e}");
+        json(&o)
+    };
+    let (plain, harm) = (run(&[]), run(&["--harmonics"]));
+    let names = |v: &serde_json::Value| -> Vec<String> {
+        v["prediction"]["parameter_std"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(names(&plain).len(), 31);
+    let h = names(&harm);
+    assert_eq!(h.len(), 55);
+    for j in 1..=6 {
+        for t in ["sin1", "cos1", "sin2", "cos2"] {
+            assert!(h.contains(&format!("theta{j}_{t}")), "{h:?}");
+        }
+    }
+    let mean = |v: &serde_json::Value| v["prediction"]["mean_mm"].as_f64().unwrap();
+    assert!(
+        mean(&harm) < mean(&plain),
+        "{} vs {}",
+        mean(&harm),
+        mean(&plain)
+    );
+}

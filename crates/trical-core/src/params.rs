@@ -325,6 +325,24 @@ impl RobotModel {
         self.set_param(ParamId::parse(name)?, value)
     }
 
+    /// The model with every joint's transmission-error terms added to its identified
+    /// parameters (the `[identify]` list, or the thesis' 31): what a plan for an
+    /// identification with harmonics maximises O1 over, and what a prediction made before
+    /// measuring linearises (the cross-validation's choice is not known yet).
+    pub fn with_harmonics_identified(&self) -> RobotModel {
+        let mut p = self.identified_parameters();
+        for h in harmonic_parameters(&[0, 1, 2, 3, 4, 5]) {
+            if !p.contains(&h) {
+                p.push(h);
+            }
+        }
+        let mut m = self.clone();
+        m.identify = Some(crate::model::Identify {
+            parameters: p.iter().map(|p| p.name().to_string()).collect(),
+        });
+        m
+    }
+
     /// The full parameter vector ([`N_PARAMS`] values, outside units), in [`NAMES`] order.
     pub fn parameter_vector(&self) -> [f64; N_PARAMS] {
         std::array::from_fn(|i| self.param(ParamId(i as u8)))

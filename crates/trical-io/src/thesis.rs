@@ -19,8 +19,6 @@ use std::sync::atomic::AtomicBool;
 
 use trical_core::collision::CollisionModel;
 use trical_core::detmax::DetmaxOptions;
-use trical_core::model::Identify;
-use trical_core::params::harmonic_parameters;
 use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::plan_tracker::{ValidationOptions, tracker_plan, validation_poses};
 use trical_core::predict::Prediction;
@@ -120,20 +118,16 @@ impl Levers {
         on.join("+")
     }
 
-    /// `model` with every joint's transmission terms added to its `[identify]` list when
-    /// `on`: what the plan's O1 is over ([`Levers::plan_harmonics`]) and what the
-    /// prediction linearises ([`Levers::identify_harmonics`]: before measuring, the
-    /// cross-validation's choice is unknown, so all of them).
+    /// `model`, with every joint's transmission terms among its identified parameters
+    /// when `on` (`RobotModel::with_harmonics_identified`): what the plan's O1 is over
+    /// ([`Levers::plan_harmonics`]) and what the prediction linearises
+    /// ([`Levers::identify_harmonics`]).
     fn with_harmonics(model: &RobotModel, on: bool) -> RobotModel {
-        let mut m = model.clone();
         if on {
-            let mut p = model.identified_parameters();
-            p.extend(harmonic_parameters(&[0, 1, 2, 3, 4, 5]));
-            m.identify = Some(Identify {
-                parameters: p.iter().map(|p| p.name().to_string()).collect(),
-            });
+            model.with_harmonics_identified()
+        } else {
+            model.clone()
         }
-        m
     }
 }
 
