@@ -599,6 +599,7 @@ def identify(
     max_std_mm: float = 1.0,
     harmonics: bool = False,
     cv_folds: int = 5,
+    cv_backward: bool = False,
 ) -> IdentifyResult:
     """Identify the parameters of ``robot`` (the starting model, e.g. the nominal one)
     from TriCal ball ``measurements`` on ``artifact`` and/or tracker ``points``:
@@ -629,6 +630,8 @@ def identify(
         (``theta<i>_sin1`` … ``theta<i>_cos2``) that cross-validation on held-out
         measurements accepts; the report's ``harmonics`` gives the choice.
     :param cv_folds: folds of that cross-validation (at least 2).
+    :param cv_backward: then drop single (joint, order) pairs while that lowers the
+        cross-validated error (off by default: on ball data it validated worse).
     :raises TypeError: no measurements at all, or ball measurements without an artifact.
     :raises ValueError: a parameter listed twice.
     :raises ModelError: an unknown parameter name.
@@ -895,6 +898,7 @@ def plan(
     seed: int = 0,
     starts: int = 4,
     clearance_mm: float = 30.0,
+    harmonics: bool = False,
 ) -> Plan:
     """Plan ``per_ball`` probe poses at every ball of ``artifact`` for the nominal
     ``robot`` (thesis §4.1, §4.4; what ``trical plan`` does), without the GIL.
@@ -917,6 +921,9 @@ def plan(
     :param starts: DETMAX starts (the first greedy, the others random).
     :param clearance_mm: how far approach poses are backed off the ball along the
         approach axis, mm (not the cell's collision clearance).
+    :param harmonics: plan for :func:`identify` with ``harmonics=True``: O1 over the
+        model's parameters and every joint's transmission terms (``trical plan
+        --harmonics``).
     :raises ValueError: ``per_ball``, ``pool`` or ``starts`` of 0, a negative or
         non-finite ``clearance_mm``.
     :raises TypeError: ``cell`` is neither a Cell nor a path.

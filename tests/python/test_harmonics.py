@@ -107,3 +107,35 @@ def test_bad_folds_are_refused(nominal: trical.Robot, truth: trical.Robot, rng) 
     pts = points_of(truth, random_q(rng, 60), rng)
     with pytest.raises(trical.IdentificationError, match="folds"):
         trical.identify(nominal, points=pts, harmonics=True, cv_folds=1)
+
+
+def test_plan_for_harmonics_maximises_o1_over_them(nominal: trical.Robot, data_dir: Path) -> None:
+    """DETMAX maximises O1 of the parameters it plans for: the plan made for the
+    transmission terms has the higher O1 when both are judged over all 55 (O1 recomputed
+    here with numpy from trical's Jacobian, the geometric mean of the singular values
+    of the column-scaled stacked Jacobian over √n; the Jacobian by central differences)."""
+    art = trical.Artifact.from_toml(data_dir / "artifacts" / "thesis-4ball.toml")
+    cell = data_dir / "cells" / "thesis-cell.toml"
+    kw = dict(per_ball=20, pool=2000, seed=3)
+    plain = trical.plan(nominal, art, cell, **kw)
+    harm = trical.plan(nominal, art, cell, harmonics=True, **kw)
+    names = list(nominal.identified_parameter_names()) + [
+        f"theta{j}_{t}" for j in range(1, 7) for t in TERMS
+    ]
+
+    base = nominal.parameters()
+
+    def o1(p) -> float:
+        q = p.probe_deg
+        cols = []
+        for n in names:  # central differences of the TCP position (independent of trical's Jacobian)
+            h = 1e-4
+            up = nominal.with_parameters({n: base[n] + h}).fk_many(q)[:, :3, 3]
+            dn = nominal.with_parameters({n: base[n] - h}).fk_many(q)[:, :3, 3]
+            cols.append(((up - dn) / (2 * h)).reshape(-1))
+        J = np.array(cols).T
+        J = J / np.sqrt((J**2).mean(axis=0))
+        s = np.linalg.svd(J, compute_uv=False)
+        return float(np.exp(np.log(s).mean()) / np.sqrt(len(q)))
+
+    assert o1(harm) > o1(plain), (o1(harm), o1(plain))

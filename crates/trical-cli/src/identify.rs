@@ -100,6 +100,10 @@ pub struct Settings {
     /// Folds of that cross-validation.
     #[arg(long, value_name = "K", default_value_t = CvOptions::default().folds, requires = "harmonics")]
     cv_folds: usize,
+    /// Then drop single (joint, order) pairs while that lowers the cross-validated error
+    /// (off by default: on ball data it validated worse, BENCHMARKS.md).
+    #[arg(long, requires = "harmonics")]
+    cv_backward: bool,
 }
 
 impl Settings {
@@ -123,6 +127,7 @@ impl Settings {
             },
             harmonics: self.harmonics.then_some(CvOptions {
                 folds: self.cv_folds,
+                backward: self.cv_backward,
                 ..CvOptions::default()
             }),
         })

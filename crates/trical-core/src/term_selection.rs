@@ -8,10 +8,17 @@
 //! each pair of them costs degrees of freedom the data may not support. So they are
 //! accepted by K-fold cross-validation on held-out measurements: every (joint, order)
 //! pair the data determine, as one block, only if the block lowers the held-out RMS by
-//! [`CvOptions::min_gain`]; then backward elimination of single pairs while a removal
-//! lowers the held-out RMS. Backward, not forward: every reducer has the error, and a model
-//! with some joints' ripple and not others' was seen to carry the missing ones, wrongly,
-//! into the rest of the workspace (BENCHMARKS.md, the protocol levers).
+//! [`CvOptions::min_gain`]. On request ([`CvOptions::backward`]) single pairs are then
+//! removed while a removal lowers the held-out RMS.
+//!
+//! Why the block, and no pair-by-pair choice by default: every reducer has the error, and
+//! held-out poses at the same balls judge interpolation between orientations, not the
+//! extrapolation to the workspace the user cares about. A model with some joints' ripple
+//! and not the others' was seen to carry the missing ones, wrongly, into the rest of the
+//! workspace: on the thesis cell, forward selection, backward elimination and
+//! leave-one-ball-out folds all validated worse than the block (BENCHMARKS.md, "trical's
+//! TriCal protocol": seeds 1–20 to choose, 21–40 held out). Where the data do cover the
+//! workspace (tracker points), backward elimination drops terms that are not there.
 //!
 //! Folds interleave the observations (observation k is in fold k mod K), so each ball's
 //! poses, in plan order, are spread over every fold: held-out poses are other
@@ -32,9 +39,12 @@ use crate::params::{ParamId, ParamKind, harmonic_parameters};
 pub struct CvOptions {
     /// Folds, at least 2.
     pub folds: usize,
-    /// A pair is accepted when it lowers the cross-validated RMS by at least this
+    /// The block is accepted when it lowers the cross-validated RMS by at least this
     /// fraction (0.02: 2 %), in [0, 1).
     pub min_gain: f64,
+    /// Then remove single pairs while a removal lowers the cross-validated RMS (module
+    /// docs: off by default).
+    pub backward: bool,
 }
 
 impl Default for CvOptions {
@@ -42,6 +52,7 @@ impl Default for CvOptions {
         Self {
             folds: 5,
             min_gain: 0.02,
+            backward: false,
         }
     }
 }
@@ -218,8 +229,8 @@ fn with_pairs(base: &[ParamId], pairs: &[[ParamId; 2]]) -> Vec<ParamId> {
 
 /// Backward elimination, greedy on the cross-validated RMS: remove the pair whose removal
 /// lowers it most, while some removal lowers it at all. One step per removal into
-/// `steps`. (Requiring each kept pair to pay `min_gain` was tried too and removed pairs
-/// whose absence the workspace then showed: BENCHMARKS.md, "trical's TriCal protocol".)
+/// `steps`. (Requiring each kept pair to pay `min_gain` instead removes more, and on the
+/// thesis cell validated worse still: BENCHMARKS.md, "trical's TriCal protocol".)
 #[allow(clippy::too_many_arguments)]
 fn eliminate(
     start: &RobotModel,
@@ -260,8 +271,8 @@ fn eliminate(
 }
 
 /// The selection (module docs): every candidate pair the data determine, kept as a block
-/// only if it lowers the cross-validated RMS by [`CvOptions::min_gain`]; then backward
-/// elimination ([`eliminate`]) while a removal lowers it.
+/// only if it lowers the cross-validated RMS by [`CvOptions::min_gain`]; then, with
+/// [`CvOptions::backward`], backward elimination ([`eliminate`]) while a removal lowers it.
 ///
 /// Errors: the options ([`CvOptions::validate`], [`IdentifyOptions::validate`]); `base`
 /// itself undetermined ([`CoreError::RankDeficient`], as [`identify`] says it), also with
@@ -313,9 +324,11 @@ pub fn select_harmonics(
         parameters: base.len() + 2 * pairs.len(),
         cv_rms_mm: best,
     });
-    eliminate(
-        start, obs, base, opts, cv, &mut pairs, best, &mut steps, &mut train,
-    )?;
+    if cv.backward {
+        eliminate(
+            start, obs, base, opts, cv, &mut pairs, best, &mut steps, &mut train,
+        )?;
+    }
     if pairs.is_empty() {
         return Ok(rejected(steps));
     }

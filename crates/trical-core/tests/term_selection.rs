@@ -367,20 +367,35 @@ fn pairs_that_do_not_help_are_not_kept() {
     // And the extra terms cost accuracy where it matters: on fresh poses.
     let fresh = poses(&nominal, 300, &mut rng);
     let fit_pair = identify(&nominal, &obs, &pair, &IdentifyOptions::default()).unwrap();
-    let sel = select(&nominal, &obs, &base);
+    // The default keeps the block (module docs: on ball data a pair-by-pair choice
+    // validated worse); here, with points over the workspace, the block costs little.
+    let block = select(&nominal, &obs, &base);
+    assert_eq!(block.accepted().len(), 24, "{:?}", block.steps);
+    let fit_block = identify(&nominal, &obs, &block.params, &IdentifyOptions::default()).unwrap();
+    let e_block = mean_error(&fit_block.model, &truth, &fresh);
+    let sel = select_harmonics(
+        &nominal,
+        &obs,
+        &base,
+        &IdentifyOptions::default(),
+        &CvOptions {
+            backward: true,
+            ..cv()
+        },
+    )
+    .unwrap();
     let fit_sel = identify(&nominal, &obs, &sel.params, &IdentifyOptions::default()).unwrap();
     let (e_pair, e_sel) = (
         mean_error(&fit_pair.model, &truth, &fresh),
         mean_error(&fit_sel.model, &truth, &fresh),
     );
     println!("fresh poses: {e_pair:.5} mm with joint 2's pair, {e_sel:.5} mm with the selection");
-    // The selection minimises the held-out RMS greedily (it does not insist on the
+    // Backward elimination minimises the held-out RMS greedily (it does not insist on the
     // fewest terms): joint 2's pair is kept, most of the 11 spurious pairs are dropped,
     // and what it keeps costs little where it matters. (Measured: 2 spurious pairs kept,
     // 9.2 µm on fresh poses against 7.4 µm with joint 2's pair alone. A rule that makes
-    // every kept pair pay min_gain gets 7.4 µm here but drops pairs the thesis cell's
-    // workspace needs — BENCHMARKS.md, "trical's TriCal protocol"; the trade-off is
-    // stated there.)
+    // every kept pair pay min_gain gets 7.4 µm here; on the thesis cell's ball data both
+    // validate worse than the block — BENCHMARKS.md, "trical's TriCal protocol".)
     let names: Vec<_> = sel.accepted().iter().map(|p| p.name()).collect();
     assert!(
         names.contains(&"theta2_sin1") && names.contains(&"theta2_cos1"),
@@ -389,6 +404,7 @@ fn pairs_that_do_not_help_are_not_kept() {
     );
     assert!(names.len() <= 8, "{names:?}");
     assert!(e_sel < 1.5 * e_pair, "{e_sel} vs {e_pair}");
+    assert!(e_block < 1.5 * e_pair, "{e_block} vs {e_pair}");
 }
 
 #[test]

@@ -276,7 +276,8 @@ impl IdentifyResult {
 /// arm's length) — raises IdentificationError naming its parameters, unless `truncate`
 /// asks for the truncated-SVD solution without those directions. `harmonics`: also
 /// identify the joints' transmission-error terms (`theta<i>_sin1..cos2`) that
-/// `cv_folds`-fold cross-validation on held-out measurements accepts; the report's
+/// `cv_folds`-fold cross-validation on held-out measurements accepts (as a block; with
+/// `cv_backward`, then pair by pair); the report's
 /// `harmonics` gives the choice. The same pipeline as `trical identify`
 /// (trical_io::calibration), entered with the data in memory.
 ///
@@ -288,7 +289,7 @@ impl IdentifyResult {
 #[pyfunction(name = "identify")]
 #[pyo3(signature = (robot, artifact=None, measurements=None, points=None, *,
     parameters=None, sigma_ball_mm=0.01, sigma_point_mm=0.015, truncate=false,
-    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0, harmonics=false, cv_folds=5))]
+    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0, harmonics=false, cv_folds=5, cv_backward=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_py(
     py: Python<'_>,
@@ -305,6 +306,7 @@ pub fn identify_py(
     max_std_mm: f64,
     harmonics: bool,
     cv_folds: usize,
+    cv_backward: bool,
 ) -> PyResult<IdentifyResult> {
     let start = robot.get().model();
     // Enter the pipeline after its read step: the data are in memory already.
@@ -329,6 +331,7 @@ pub fn identify_py(
         },
         harmonics: harmonics.then_some(CvOptions {
             folds: cv_folds,
+            backward: cv_backward,
             ..CvOptions::default()
         }),
     };

@@ -336,7 +336,7 @@ impl Plan {
 /// the GIL.
 #[pyfunction(name = "plan")]
 #[pyo3(signature = (robot, artifact, cell, *, per_ball=20, pool=4000, seed=0, starts=4,
-    clearance_mm=30.0))]
+    clearance_mm=30.0, harmonics=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan_py(
     py: Python<'_>,
@@ -348,6 +348,7 @@ pub fn plan_py(
     #[pyo3(from_py_with = crate::convert::whole_u64)] seed: u64,
     #[pyo3(from_py_with = crate::convert::whole_usize)] starts: usize,
     clearance_mm: f64,
+    harmonics: bool,
 ) -> PyResult<Plan> {
     let collision = cell_file_of(cell)?
         .collision()
@@ -372,6 +373,9 @@ pub fn plan_py(
     opts.detmax.seed = seed;
     opts.detmax.starts = starts;
     let (model, art) = (robot.get().model(), artifact.get().inner());
+    // `harmonics`: plan for `identify(harmonics=True)`, as `trical plan --harmonics`.
+    let planned = harmonics.then(|| model.with_harmonics_identified());
+    let model = planned.as_ref().unwrap_or(model);
     let file = py
         .detach(|| {
             plan(model, art, &collision, &opts, &mut |_, _, _| {})
