@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use trical_core::predict::Prediction;
 use trical_core::validate::ErrorStats;
 use trical_io::report::SelectionReport;
-use trical_io::thesis::{self, ThesisCell, ThesisOptions, ThesisRun, ThesisTexts};
+use trical_io::thesis::{self, Levers, ThesisCell, ThesisOptions, ThesisRun, ThesisTexts};
 
 use crate::data;
 use crate::demo::DemoArgs;
@@ -82,7 +82,7 @@ fn row(label: &str, s: &ErrorStats, thesis: Option<ThesisRow>) -> String {
 }
 
 /// The human output: Tables 5.2/5.3 with the thesis beside.
-fn table(r: &ThesisRun, t: &ThesisResults) -> anyhow::Result<String> {
+fn table(r: &ThesisRun, t: &ThesisResults, levers: &Levers) -> anyhow::Result<String> {
     let tr = &r.tracker;
     let mut out = String::new();
     writeln!(out)?;
@@ -105,7 +105,17 @@ fn table(r: &ThesisRun, t: &ThesisResults) -> anyhow::Result<String> {
         out,
         "{}",
         row(
-            "Table 5.3  TriCal (80 ball poses)",
+            &if *levers == Levers::default() {
+                format!("Table 5.3  TriCal ({} ball poses)", r.measurements.len())
+            } else {
+                let name = levers.name();
+                let name = if name == "trical" {
+                    "trical's protocol".to_string()
+                } else {
+                    name
+                };
+                format!("TriCal, {name} ({} poses)", r.measurements.len())
+            },
             &r.trical_stats,
             Some(t.trical)
         )
@@ -122,7 +132,7 @@ fn table(r: &ThesisRun, t: &ThesisResults) -> anyhow::Result<String> {
     writeln!(
         out,
         "{}",
-        row("floor: the true model itself", &tr.floor, None)
+        row("floor: the true 31-parameter model", &tr.floor, None)
     )?;
     let p = &r.predicted;
     writeln!(
@@ -138,6 +148,16 @@ fn table(r: &ThesisRun, t: &ThesisResults) -> anyhow::Result<String> {
         p.band.max_hi
     )?;
     writeln!(out)?;
+    if let Some(sel) = &r.selection {
+        writeln!(
+            out,
+            "Transmission-error terms identified: {} of 24 ({}-fold cross-validation of the ball poses: held-out RMS {:.4} → {:.4} mm).",
+            sel.accepted().len(),
+            sel.folds,
+            sel.steps.first().map_or(f64::NAN, |s| s.cv_rms_mm),
+            sel.steps.last().map_or(f64::NAN, |s| s.cv_rms_mm),
+        )?;
+    }
     writeln!(
         out,
         "TriCal / tracker mean ratio {:.2} (thesis {:.2}). The tracker row is what the error model's scale was fitted on",
@@ -185,7 +205,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let t = thesis_results()?;
     if !json {
-        let mut out = table(&r, &t)?;
+        let mut out = table(&r, &t, &o.levers)?;
         writeln!(out, "\nwritten to {}", a.out.display())?;
         return crate::output::text(&out);
     }

@@ -622,7 +622,7 @@ fn measure(
             &mut pr,
             &CampaignInputs::new(plan_file, &cell.nominal, &cell.artifact),
             out_dir,
-            &settings,
+            settings,
             false,
             Arc::new(AtomicBool::new(false)),
             progress,
