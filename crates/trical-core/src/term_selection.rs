@@ -130,44 +130,133 @@ fn candidate_pairs(base: &[ParamId]) -> Vec<[ParamId; 2]> {
     out
 }
 
-/// Cross-validated RMS of the held-out residual norms of identifying `params`, mm; None
-/// when some fold leaves them undetermined (or too few equations), which makes the set
-/// no candidate. Other errors (bad options, non-finite data) are returned.
-fn cv_rms(
-    start: &RobotModel,
-    obs: &[Observation],
-    params: &[ParamId],
-    opts: &IdentifyOptions,
+/// What every step of the selection works on: the data, the starting parameters, the
+/// options, and the training set's buffer.
+struct Selector<'a> {
+    start: &'a RobotModel,
+    obs: &'a [Observation],
+    base: &'a [ParamId],
+    opts: &'a IdentifyOptions,
     folds: usize,
-    train: &mut Vec<Observation>,
-) -> Result<Option<f64>> {
-    let mut ss = 0.0;
-    let mut ws = Workspace::new();
-    for f in 0..folds {
-        train.clear();
-        train.extend(
-            obs.iter()
-                .enumerate()
-                .filter(|(k, _)| k % folds != f)
-                .map(|(_, o)| *o),
-        );
-        let fit = match identify(start, train, params, opts) {
-            Ok(fit) => fit,
-            Err(CoreError::RankDeficient { .. } | CoreError::TooFewMeasurements { .. }) => {
+    train: Vec<Observation>,
+}
+
+impl Selector<'_> {
+    /// `base` and the pairs' parameters, in that order.
+    fn with_pairs(&self, pairs: &[[ParamId; 2]]) -> Vec<ParamId> {
+        let mut p = self.base.to_vec();
+        p.extend(pairs.iter().flatten());
+        p
+    }
+
+    /// Cross-validated RMS of the held-out residual norms of identifying `params`, mm;
+    /// None when some fold leaves them undetermined (or too few equations), which makes
+    /// the set no candidate. Other errors (bad options, non-finite data) are returned.
+    fn cv_rms(&mut self, params: &[ParamId]) -> Result<Option<f64>> {
+        let (obs, folds) = (self.obs, self.folds);
+        let mut ss = 0.0;
+        let mut ws = Workspace::new();
+        for f in 0..folds {
+            self.train.clear();
+            self.train.extend(
+                obs.iter()
+                    .enumerate()
+                    .filter(|(k, _)| k % folds != f)
+                    .map(|(_, o)| *o),
+            );
+            let fit = match identify(self.start, &self.train, params, self.opts) {
+                Ok(fit) => fit,
+                Err(CoreError::RankDeficient { .. } | CoreError::TooFewMeasurements { .. }) => {
+                    return Ok(None);
+                }
+                Err(e) => return Err(e),
+            };
+            let chain = Chain::new(&fit.model);
+            for (_, o) in obs.iter().enumerate().filter(|(k, _)| k % folds == f) {
+                let mut c = chain;
+                c.payload_mass = o.payload_kg.unwrap_or(fit.model.payload.mass_kg);
+                let p: Vector3<f64> = c.fk(&o.q, &mut ws).transform_point(&o.r);
+                ss += (o.target - p).norm_squared();
+            }
+        }
+        Ok(Some((ss / obs.len() as f64).sqrt()))
+    }
+
+    /// The candidate pairs the data determine with every other: pairs an undetermined
+    /// direction names are dropped (the last one when none is named but a fold is
+    /// undetermined), and the cross-validated RMS of the rest. None: no pair is left.
+    fn determined_pairs(&mut self, pairs: &mut Vec<[ParamId; 2]>) -> Result<Option<f64>> {
+        loop {
+            if pairs.is_empty() {
                 return Ok(None);
             }
-            Err(e) => return Err(e),
-        };
-        let chain = Chain::new(&fit.model);
-        for o in obs.iter().enumerate().filter(|(k, _)| k % folds == f) {
-            let o = o.1;
-            let mut c = chain;
-            c.payload_mass = o.payload_kg.unwrap_or(fit.model.payload.mass_kg);
-            let p: Vector3<f64> = c.fk(&o.q, &mut ws).transform_point(&o.r);
-            ss += (o.target - p).norm_squared();
+            let params = self.with_pairs(pairs);
+            match identify(self.start, self.obs, &params, self.opts) {
+                Err(CoreError::RankDeficient { unidentifiable }) => {
+                    let named = unidentifiable
+                        .iter()
+                        .filter_map(|n| ParamId::from_name(n))
+                        .find_map(|p| in_pairs(pairs, p));
+                    match named {
+                        Some(i) => {
+                            pairs.remove(i);
+                        }
+                        None => return Err(CoreError::RankDeficient { unidentifiable }),
+                    }
+                }
+                Err(CoreError::TooFewMeasurements { .. }) => {
+                    pairs.pop();
+                }
+                Err(e) => return Err(e),
+                Ok(_) => match self.cv_rms(&params)? {
+                    Some(r) => return Ok(Some(r)),
+                    // Determined on all data, not with a fold out: the last pair goes.
+                    None => {
+                        pairs.pop();
+                    }
+                },
+            }
         }
     }
-    Ok(Some((ss / obs.len() as f64).sqrt()))
+
+    /// Backward elimination, greedy on the cross-validated RMS: remove the pair whose
+    /// removal lowers it most, while some removal lowers it at all. One step per removal
+    /// into `steps`. (Requiring each kept pair to pay `min_gain` instead removes more,
+    /// and on the thesis cell validated worse still: BENCHMARKS.md, "trical's TriCal
+    /// protocol".)
+    fn eliminate(
+        &mut self,
+        pairs: &mut Vec<[ParamId; 2]>,
+        mut best: f64,
+        steps: &mut Vec<CvStep>,
+    ) -> Result<()> {
+        loop {
+            let mut round: Option<(usize, f64)> = None;
+            for i in 0..pairs.len() {
+                let mut trial = pairs.clone();
+                trial.remove(i);
+                let params = self.with_pairs(&trial);
+                if let Some(r) = self.cv_rms(&params)? {
+                    if round.is_none_or(|(_, b)| r < b) {
+                        round = Some((i, r));
+                    }
+                }
+            }
+            match round {
+                Some((i, r)) if r < best => {
+                    let gone = pairs.remove(i);
+                    best = r;
+                    steps.push(CvStep {
+                        added: Vec::new(),
+                        removed: gone.iter().map(|p| p.name().to_string()).collect(),
+                        parameters: self.base.len() + 2 * pairs.len(),
+                        cv_rms_mm: r,
+                    });
+                }
+                _ => return Ok(()),
+            }
+        }
+    }
 }
 
 /// Whether `p` is one of the pair's.
@@ -175,104 +264,9 @@ fn in_pairs(pairs: &[[ParamId; 2]], p: ParamId) -> Option<usize> {
     pairs.iter().position(|pair| pair.contains(&p))
 }
 
-/// The candidate pairs the data determine with every other: pairs an undetermined
-/// direction names are dropped (the last one when none is named but a fold is
-/// undetermined), and the cross-validated RMS of the rest. None: no pair is left.
-fn determined_pairs(
-    start: &RobotModel,
-    obs: &[Observation],
-    base: &[ParamId],
-    opts: &IdentifyOptions,
-    cv: &CvOptions,
-    pairs: &mut Vec<[ParamId; 2]>,
-    train: &mut Vec<Observation>,
-) -> Result<Option<f64>> {
-    loop {
-        if pairs.is_empty() {
-            return Ok(None);
-        }
-        let params = with_pairs(base, pairs);
-        match identify(start, obs, &params, opts) {
-            Err(CoreError::RankDeficient { unidentifiable }) => {
-                let named = unidentifiable
-                    .iter()
-                    .filter_map(|n| ParamId::from_name(n))
-                    .find_map(|p| in_pairs(pairs, p));
-                match named {
-                    Some(i) => {
-                        pairs.remove(i);
-                    }
-                    None => return Err(CoreError::RankDeficient { unidentifiable }),
-                }
-            }
-            Err(CoreError::TooFewMeasurements { .. }) => {
-                pairs.pop();
-            }
-            Err(e) => return Err(e),
-            Ok(_) => match cv_rms(start, obs, &params, opts, cv.folds, train)? {
-                Some(r) => return Ok(Some(r)),
-                // Determined on all data, not with a fold out: the last pair goes.
-                None => {
-                    pairs.pop();
-                }
-            },
-        }
-    }
-}
-
-/// `base` and the pairs' parameters, in that order.
-fn with_pairs(base: &[ParamId], pairs: &[[ParamId; 2]]) -> Vec<ParamId> {
-    let mut p = base.to_vec();
-    p.extend(pairs.iter().flatten());
-    p
-}
-
-/// Backward elimination, greedy on the cross-validated RMS: remove the pair whose removal
-/// lowers it most, while some removal lowers it at all. One step per removal into
-/// `steps`. (Requiring each kept pair to pay `min_gain` instead removes more, and on the
-/// thesis cell validated worse still: BENCHMARKS.md, "trical's TriCal protocol".)
-#[allow(clippy::too_many_arguments)]
-fn eliminate(
-    start: &RobotModel,
-    obs: &[Observation],
-    base: &[ParamId],
-    opts: &IdentifyOptions,
-    cv: &CvOptions,
-    pairs: &mut Vec<[ParamId; 2]>,
-    mut best: f64,
-    steps: &mut Vec<CvStep>,
-    train: &mut Vec<Observation>,
-) -> Result<()> {
-    loop {
-        let mut round: Option<(usize, f64)> = None;
-        for i in 0..pairs.len() {
-            let mut trial = pairs.clone();
-            trial.remove(i);
-            if let Some(r) = cv_rms(start, obs, &with_pairs(base, &trial), opts, cv.folds, train)? {
-                if round.is_none_or(|(_, b)| r < b) {
-                    round = Some((i, r));
-                }
-            }
-        }
-        match round {
-            Some((i, r)) if r < best => {
-                let gone = pairs.remove(i);
-                best = r;
-                steps.push(CvStep {
-                    added: Vec::new(),
-                    removed: gone.iter().map(|p| p.name().to_string()).collect(),
-                    parameters: base.len() + 2 * pairs.len(),
-                    cv_rms_mm: r,
-                });
-            }
-            _ => return Ok(()),
-        }
-    }
-}
-
 /// The selection (module docs): every candidate pair the data determine, kept as a block
 /// only if it lowers the cross-validated RMS by [`CvOptions::min_gain`]; then, with
-/// [`CvOptions::backward`], backward elimination ([`eliminate`]) while a removal lowers it.
+/// [`CvOptions::backward`], backward elimination (`Selector::eliminate`) while a removal lowers it.
 ///
 /// Errors: the options ([`CvOptions::validate`], [`IdentifyOptions::validate`]); `base`
 /// itself undetermined ([`CoreError::RankDeficient`], as [`identify`] says it), also with
@@ -286,8 +280,15 @@ pub fn select_harmonics(
 ) -> Result<TermSelection> {
     cv.validate()?;
     opts.validate(base)?;
-    let mut train = Vec::with_capacity(obs.len());
-    let Some(base_rms) = cv_rms(start, obs, base, opts, cv.folds, &mut train)? else {
+    let mut sel = Selector {
+        start,
+        obs,
+        base,
+        opts,
+        folds: cv.folds,
+        train: Vec::with_capacity(obs.len()),
+    };
+    let Some(base_rms) = sel.cv_rms(base)? else {
         // Say why, as the identification would.
         identify(start, obs, base, opts)?;
         return Err(CoreError::InvalidOption {
@@ -310,7 +311,7 @@ pub fn select_harmonics(
         folds: cv.folds,
     };
     let mut pairs = candidate_pairs(base);
-    let full = determined_pairs(start, obs, base, opts, cv, &mut pairs, &mut train)?;
+    let full = sel.determined_pairs(&mut pairs)?;
     let Some(best) = full.filter(|r| *r <= base_rms * (1.0 - cv.min_gain)) else {
         return Ok(rejected(steps));
     };
@@ -325,15 +326,13 @@ pub fn select_harmonics(
         cv_rms_mm: best,
     });
     if cv.backward {
-        eliminate(
-            start, obs, base, opts, cv, &mut pairs, best, &mut steps, &mut train,
-        )?;
+        sel.eliminate(&mut pairs, best, &mut steps)?;
     }
     if pairs.is_empty() {
         return Ok(rejected(steps));
     }
     Ok(TermSelection {
-        params: with_pairs(base, &pairs),
+        params: sel.with_pairs(&pairs),
         steps,
         folds: cv.folds,
     })

@@ -209,10 +209,15 @@ fn without_harmonics_in_the_truth_no_term_is_accepted() {
     }
 }
 
-#[test]
-fn one_joint_with_a_ripple_gets_its_terms() {
-    // Only joint 2 has a once-per-turn error (0.03°): its pair must be among the
-    // accepted, and its value recovered.
+/// Only joint 2 has a once-per-turn error (0.03°): the nominal model, that truth, the 31
+/// parameters, 120 point observations over the workspace and the rng after them.
+fn one_joint_ripple() -> (
+    RobotModel,
+    RobotModel,
+    Vec<ParamId>,
+    Vec<Observation>,
+    rand::rngs::StdRng,
+) {
     let nominal = common::nominal();
     let mut truth = truth(false);
     truth.joints[1].harmonics_deg = [0.03, -0.025, 0.0, 0.0];
@@ -220,6 +225,14 @@ fn one_joint_with_a_ripple_gets_its_terms() {
     let mut rng = common::rng(1523);
     let qs = poses(&nominal, 120, &mut rng);
     let obs = observations(&truth, &qs, SIGMA_MM, &mut rng);
+    (nominal, truth, base, obs, rng)
+}
+
+#[test]
+fn one_joint_with_a_ripple_gets_its_terms() {
+    // Only joint 2 has a once-per-turn error (0.03°): its pair must be among the
+    // accepted, and its value recovered.
+    let (nominal, truth, base, obs, _) = one_joint_ripple();
     let sel = select(&nominal, &obs, &base);
     let names: Vec<_> = sel.accepted().iter().map(|p| p.name()).collect();
     println!("accepted {names:?}; steps {:#?}", sel.steps);
@@ -340,13 +353,7 @@ fn pairs_that_do_not_help_are_not_kept() {
     // Only joint 2 has a ripple. By the selection's own criterion (held-out RMS, folds
     // k mod K, written out above) the model with joint 2's pair alone beats the model with
     // every pair by more than min_gain; the selection must then not keep every pair.
-    let nominal = common::nominal();
-    let mut truth = truth(false);
-    truth.joints[1].harmonics_deg = [0.03, -0.025, 0.0, 0.0];
-    let base = nominal.identified_parameters();
-    let mut rng = common::rng(1523);
-    let qs = poses(&nominal, 120, &mut rng);
-    let obs = observations(&truth, &qs, SIGMA_MM, &mut rng);
+    let (nominal, truth, base, obs, mut rng) = one_joint_ripple();
     let mut pair = base.clone();
     pair.extend([
         ParamId::parse("theta2_sin1").unwrap(),
