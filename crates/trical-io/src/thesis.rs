@@ -7,6 +7,10 @@
 //! of Tables 5.2/5.3 (nominal, TriCal, tracker, and the floor: the true calibration
 //! model's own error on the same points).
 //!
+//! [`Levers`] switch on trical's own TriCal protocol instead (issue 15: plan for and
+//! identify each joint's transmission error, accept-residual centring), one lever at a
+//! time or all ([`Levers::TRICAL`]); the tracker half stays the thesis'.
+//!
 //! One robot, one clock: the validation and the tracker calibration continue on the
 //! physics the TriCal campaign left (the same realisation of the error model, warmed up
 //! by the campaign, the approach directions where they were). [`tracker_protocol`] is
@@ -156,11 +160,7 @@ impl Default for ThesisOptions {
     fn default() -> Self {
         Self {
             seed: 1,
-            levers: Levers {
-                plan_harmonics: false,
-                identify_harmonics: false,
-                accept_below_mm: None,
-            },
+            levers: Levers::default(),
             per_ball: 20,
             plan_pool: 6000,
             validation: 500,
