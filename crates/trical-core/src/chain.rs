@@ -181,6 +181,9 @@ pub struct Chain {
     pub limits: [[f64; 2]; 6],
     /// Whether any compliance is non-zero (else FK skips its second pass).
     pub has_compliance: bool,
+    /// Whether any joint has a transmission error (else θ = q + offset is taken directly,
+    /// and IK is analytic where the geometry allows).
+    pub has_harmonics: bool,
 }
 
 /// Scratch space of one FK evaluation.
@@ -249,6 +252,7 @@ impl Chain {
             up_g: up * STANDARD_GRAVITY,
             limits: model.limits_rad(),
             has_compliance: model.joints.iter().any(|j| j.compliance_deg_per_nm != 0.0),
+            has_harmonics: model.joints.iter().any(|j| j.harmonics_deg != [0.0; 4]),
         }
     }
 
@@ -303,7 +307,7 @@ impl Chain {
 
     /// Whether any joint has a transmission error (then IK is numerical).
     pub fn has_harmonics(&self) -> bool {
-        self.links.iter().any(|l| l.harmonics != [0.0; 4])
+        self.has_harmonics
     }
 
     /// Holding torques τ (N·m) of `q`: what each joint must exert to hold the arm still
@@ -319,7 +323,12 @@ impl Chain {
     #[inline]
     fn undeflected_torques(&self, q: &Joints, ws: &mut Workspace) {
         for i in 0..6 {
-            ws.theta[i] = self.links[i].joint_angle(q[i]);
+            let l = &self.links[i];
+            ws.theta[i] = if self.has_harmonics {
+                l.joint_angle(q[i])
+            } else {
+                q[i] + l.offset
+            };
             ws.sc[i] = ws.theta[i].sin_cos();
         }
         self.chain_frames(ws);

@@ -327,6 +327,7 @@ impl Chain {
             out.links[i] = nl;
         }
         out.has_compliance = false;
+        out.has_harmonics = false;
         out
     }
 
@@ -367,10 +368,9 @@ impl Chain {
     /// solutions have no flags).
     pub fn configuration(&self, q: &Joints) -> Result<Config> {
         let (proj, solver) = self.near_solver()?;
-        // The model's joint angles (transmission errors included) on the projection.
-        let th: [f64; 6] = std::array::from_fn(|i| {
-            proj.links[i].offset + self.links[i].joint_angle(q[i]) - self.links[i].offset
-        });
+        // The model's joint angles, transmission errors included (the projection keeps
+        // the offsets).
+        let th: [f64; 6] = std::array::from_fn(|i| self.links[i].joint_angle(q[i]));
         match solver {
             Solver::Spherical(g) => Ok(spherical_configuration(&proj, &g, &th)),
             Solver::Ur(g) => Ok(ur::configuration(

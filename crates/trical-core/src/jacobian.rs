@@ -325,9 +325,9 @@ impl Chain {
         }
         // θ = q + offset + h(q) + C τ(θ_undeflected): the chain rule through h scales
         // column j by dθ_j/dq_j.
-        for j in 0..6 {
-            let rate = self.links[j].joint_angle_rate(q[j]);
-            if rate != 1.0 {
+        if self.has_harmonics {
+            for j in 0..6 {
+                let rate = self.links[j].joint_angle_rate(q[j]);
                 coupling.column_mut(j).scale_mut(rate);
             }
         }

@@ -4,6 +4,8 @@
 
 mod common;
 
+use common::{fd_point_column, point};
+
 use std::f64::consts::TAU;
 
 use nalgebra::Vector3;
@@ -42,10 +44,6 @@ fn random_models(rng: &mut StdRng, amp: f64) -> Vec<RobotModel> {
         .iter()
         .map(|m| with_random_harmonics(m, rng, amp))
         .collect()
-}
-
-fn point(model: &RobotModel, q: &[f64; 6], r: &Vector3<f64>) -> Vector3<f64> {
-    Chain::new(model).tcp(q).transform_point(r)
 }
 
 fn same_mod_turn(a: f64, b: f64, tol: f64) -> bool {
@@ -181,17 +179,7 @@ fn check_point_jacobian(models: &[RobotModel], params: &[ParamId], poses: usize,
             let p = chain.point_jacobian(&q, &r, params, &mut jw, &mut out);
             assert!((p - point(model, &q, &r)).norm() < 1e-12);
             for (k, &param) in params.iter().enumerate() {
-                let unit = param.unit();
-                let h = match unit {
-                    Unit::DegPerNm => 1e-5,
-                    _ => 1e-4,
-                };
-                let v = model.param(param);
-                let mut mp = model.clone();
-                mp.set_param(param, v + h).unwrap();
-                let mut mm = model.clone();
-                mm.set_param(param, v - h).unwrap();
-                let fd = (point(&mp, &q, &r) - point(&mm, &q, &r)) / (2.0 * h * unit.to_internal());
+                let fd = fd_point_column(model, param, &q, &r);
                 let an = Vector3::from(out[k]);
                 let tol = 1e-6 * (1.0 + fd.norm());
                 assert!(

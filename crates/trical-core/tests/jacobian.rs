@@ -2,14 +2,12 @@
 
 mod common;
 
+use common::{fd_point_column, point};
+
 use nalgebra::Vector3;
 use rand::Rng;
 use trical_core::jacobian::JacobianWorkspace;
-use trical_core::{Chain, ParamId, RobotModel};
-
-fn point(model: &RobotModel, q: &[f64; 6], r: &Vector3<f64>) -> Vector3<f64> {
-    Chain::new(model).tcp(q).transform_point(r)
-}
+use trical_core::{Chain, ParamId};
 
 #[test]
 fn every_column_matches_central_differences() {
@@ -32,17 +30,7 @@ fn every_column_matches_central_differences() {
             let p = chain.point_jacobian(&q, &r, &params, &mut jw, &mut out);
             assert!((p - point(&model, &q, &r)).norm() < 1e-12);
             for (k, &param) in params.iter().enumerate() {
-                let unit = param.unit();
-                let h = match unit {
-                    trical_core::Unit::DegPerNm => 1e-5,
-                    _ => 1e-4,
-                };
-                let v = model.param(param);
-                let mut mp = model.clone();
-                mp.set_param(param, v + h).unwrap();
-                let mut mm = model.clone();
-                mm.set_param(param, v - h).unwrap();
-                let fd = (point(&mp, &q, &r) - point(&mm, &q, &r)) / (2.0 * h * unit.to_internal());
+                let fd = fd_point_column(&model, param, &q, &r);
                 let an = Vector3::from(out[k]);
                 let tol = 1e-6 * (1.0 + fd.norm());
                 assert!(

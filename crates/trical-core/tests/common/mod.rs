@@ -36,3 +36,29 @@ pub fn random_q(chain: &Chain, rng: &mut StdRng, margin: f64) -> Joints {
         rng.random_range(l[0] + margin..l[1] - margin)
     })
 }
+
+/// The world point `T_world_tcp(q)·r` of `model` (mm).
+pub fn point(model: &RobotModel, q: &Joints, r: &nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
+    Chain::new(model).tcp(q).transform_point(r)
+}
+
+/// Central difference of [`point`] in parameter `p` (per internal unit: mm, rad,
+/// rad/N·m), the step 1e-4 in the outside unit (1e-5 deg/N·m for a compliance).
+pub fn fd_point_column(
+    model: &RobotModel,
+    p: trical_core::ParamId,
+    q: &Joints,
+    r: &nalgebra::Vector3<f64>,
+) -> nalgebra::Vector3<f64> {
+    let unit = p.unit();
+    let h = match unit {
+        trical_core::Unit::DegPerNm => 1e-5,
+        _ => 1e-4,
+    };
+    let v = model.param(p);
+    let mut mp = model.clone();
+    mp.set_param(p, v + h).unwrap();
+    let mut mm = model.clone();
+    mm.set_param(p, v - h).unwrap();
+    (point(&mp, q, r) - point(&mm, q, r)) / (2.0 * h * unit.to_internal())
+}
