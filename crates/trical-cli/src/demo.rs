@@ -67,6 +67,16 @@ pub struct DemoArgs {
     /// true robot is the model with random errors on its identifiable parameters.
     #[arg(long, value_name = "FILE", conflicts_with = "thesis")]
     pub robot: Option<PathBuf>,
+    /// This many more placements of the artifact, turned about axis 1 by up to
+    /// ±--placement-span-deg (a campaign that moves the artifact between them).
+    #[arg(long, default_value_t = 0)]
+    pub placements: usize,
+    /// With --placements: the largest turn, degrees.
+    #[arg(long, default_value_t = 60.0, requires = "placements")]
+    pub placement_span_deg: f64,
+    /// Poses planned per ball (of every placement).
+    #[arg(long, default_value_t = 20)]
+    pub per_ball: usize,
     /// The thesis protocol on the thesis-faithful simulation (its fitted error model,
     /// tracker-facing validation, O1 tracker calibration), printed beside Tables 5.2/5.3.
     #[arg(long, conflicts_with_all = ["short", "unmodelled_deg", "tracker_noise_mm"])]
@@ -218,6 +228,7 @@ fn robot_inputs(a: &DemoArgs, path: &std::path::Path) -> anyhow::Result<Inputs> 
     let factor = horizontal_reach(&robot) / horizontal_reach(&thesis_kr6);
     let artifact = scaled_artifact(&Artifact::from_toml_str(ARTIFACT_TOML)?, factor)?;
     let layout = propose_cell(&robot, &artifact, &LayoutOptions::default())?;
+    let artifact = placed(a, artifact, &layout.model)?;
     let nominal = layout.model;
     let mag = sim::ErrorMagnitudes::for_robot(&nominal);
     let truth = sim::true_robot(&nominal, &nominal.identified_parameters(), &mag, a.seed)?;
@@ -228,6 +239,17 @@ fn robot_inputs(a: &DemoArgs, path: &std::path::Path) -> anyhow::Result<Inputs> 
         cell: layout.collision,
         unmodelled: Unmodelled::draw(a.unmodelled_deg, a.seed),
     })
+}
+
+/// `artifact` with `--placements` turned about axis 1 of `robot`.
+fn placed(a: &DemoArgs, mut artifact: Artifact, robot: &RobotModel) -> anyhow::Result<Artifact> {
+    artifact.placements = trical_core::cell_layout::turned_placements(
+        &robot.base.frame(),
+        a.placements,
+        a.placement_span_deg,
+    )?;
+    artifact.validate()?;
+    Ok(artifact)
 }
 
 /// The embedded files, parsed.
@@ -241,10 +263,11 @@ fn load_inputs(a: &DemoArgs) -> anyhow::Result<Inputs> {
         .cloned()
         .ok_or_else(|| anyhow::anyhow!("embedded cell has no [collision]"))?
         .try_into()?;
+    let nominal = parse(NOMINAL_TOML, "nominal model")?;
     Ok(Inputs {
-        nominal: parse(NOMINAL_TOML, "nominal model")?,
+        artifact: placed(a, Artifact::from_toml_str(ARTIFACT_TOML)?, &nominal)?,
+        nominal,
         truth: parse(THESIS_TOML, "thesis model")?,
-        artifact: Artifact::from_toml_str(ARTIFACT_TOML)?,
         cell,
         unmodelled: Unmodelled::draw(a.unmodelled_deg, a.seed),
     })
@@ -267,6 +290,7 @@ pub(crate) fn prepare_out(out: &std::path::Path) -> anyhow::Result<()> {
 fn plan_step(a: &DemoArgs, inp: &Inputs, hidden: bool) -> anyhow::Result<(PlanFile, Plan)> {
     let mut o = PlanOptions {
         pool_orientations: if a.short { 2000 } else { 6000 },
+        per_ball: a.per_ball,
         ..PlanOptions::default()
     };
     o.detmax.seed = a.seed;

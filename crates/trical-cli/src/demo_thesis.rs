@@ -191,6 +191,9 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     let o = ThesisOptions {
         seed: a.seed,
         levers: a.levers(),
+        per_ball: a.per_ball,
+        placements: a.placements,
+        placement_span_deg: a.placement_span_deg,
         ..ThesisOptions::default()
     };
     if a.fit {

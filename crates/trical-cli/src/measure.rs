@@ -29,6 +29,11 @@ pub struct MeasureArgs {
     /// Seed of the simulated cell (driver = "sim").
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The placement of the artifact now on the table (`home`, a placement's name or
+    /// number): only its poses are measured; the rest wait for their own session.
+    /// Default: home on a real cell, every placement on the simulated one.
+    #[arg(long, value_name = "NAME")]
+    placement: Option<String>,
 }
 
 /// A campaign error with the flag that helps, and its exit status (a stop by Ctrl-C: 130).
@@ -58,6 +63,11 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
     let plan = PlanFile::read(&a.plan)?;
     let model = trical_io::read_robot(&cell.robot.model)?;
     let artifact = trical_io::read_artifact(&cell.artifact.file)?;
+    let placement = a
+        .placement
+        .as_deref()
+        .map(|p| artifact.placement_index(p))
+        .transpose()?;
     let cell_name = format!("{} ({})", a.cell.display(), cell.robot.driver);
     let inputs = CampaignInputs {
         cell: &cell_name,
@@ -95,6 +105,7 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             seed: a.seed,
             home_deg: plan.poses.first().map(|p| p.approach_deg),
             accept_below_mm: a.accept_below_mm,
+            placement,
         };
         let mut c = cell.connect(&opts).await?;
         anyhow::Ok(
@@ -125,12 +136,20 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             "files": [s.csv.display().to_string(), s.mcap.display().to_string()],
             "measured": s.measured,
             "skipped": s.skipped,
+            "elsewhere": s.elsewhere,
             "centering_moves": s.centering_moves,
             "planned": plan.poses.len(),
         }))
     } else {
+        let elsewhere = match s.elsewhere {
+            0 => String::new(),
+            n => format!(
+                "; {n} poses on other placements of the artifact wait: move it, then \
+                 --resume --placement NAME"
+            ),
+        };
         crate::output::text(&format!(
-            "{} poses measured, {} already recorded, {} centring moves; {} and {}",
+            "{} poses measured, {} already recorded, {} centring moves; {} and {}{elsewhere}",
             s.measured,
             s.skipped,
             s.centering_moves,

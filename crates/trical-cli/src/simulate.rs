@@ -135,7 +135,7 @@ pub fn run(cmd: &SimulateCmd, json: bool) -> anyhow::Result<()> {
             trical_io::measurements::write_ball_csv(out, &m)?;
             report(
                 json,
-                json!({"files": [out.display().to_string()], "n": m.len(), "balls": a.balls.len(),
+                json!({"files": [out.display().to_string()], "n": m.len(), "balls": a.placed_balls().len(),
                        "per_ball": per_ball, "seed": seed}),
                 format!("{} ball measurements written to {}", m.len(), out.display()),
             )?;

@@ -218,6 +218,50 @@ pub fn propose_cell(
     })
 }
 
+/// Most extra placements [`turned_placements`] proposes.
+pub const MAX_TURNED_PLACEMENTS: usize = 8;
+
+/// `count` more placements of an artifact for the robot whose frame 0 stands at `base`
+/// (world frame): the artifact turned about the vertical through axis 1 by up to
+/// ±`span_deg`, alternating sides and widening (1: +span; 2: ±span; 3: ±span/2, +span;
+/// …). Why: from one placement an arm reaches the balls with q1 in a narrow band, where
+/// a tilt of the base and the shoulder's offset move the TCP alike (the IRB 2400 of
+/// `tests/base_tilt_axis1.rs`); the same balls seen at other q1 tell them apart. The
+/// planner then finds which of these poses the arm reaches without collision.
+pub fn turned_placements(
+    base: &Frame,
+    count: usize,
+    span_deg: f64,
+) -> Result<Vec<crate::artifact::Placement>> {
+    if count > MAX_TURNED_PLACEMENTS {
+        return Err(CoreError::InvalidOption {
+            name: "placements".into(),
+            reason: format!("{count} is more than {MAX_TURNED_PLACEMENTS}"),
+        });
+    }
+    if !(span_deg.is_finite() && span_deg > 0.0 && span_deg <= 180.0) {
+        return Err(CoreError::InvalidOption {
+            name: "placement span".into(),
+            reason: format!("{span_deg}° is not in (0, 180]"),
+        });
+    }
+    let b = Vector3::new(base.p.x, base.p.y, 0.0);
+    let half = count.div_ceil(2) as f64;
+    Ok((1..=count)
+        .map(|j| {
+            let sign = if j % 2 == 1 { 1.0 } else { -1.0 };
+            let phi = sign * span_deg * (j.div_ceil(2) as f64) / half;
+            let r = crate::frame::rot_z(phi.to_radians());
+            let t = b - r * b;
+            crate::artifact::Placement {
+                name: format!("turned {phi:+.0}° about axis 1"),
+                xyz_mm: [t.x, t.y, t.z],
+                rz_deg: phi,
+            }
+        })
+        .collect())
+}
+
 /// `artifact` scaled by `factor` about its balls' centroid (ball size and nests kept
 /// relative): the thesis artifact resized for a robot of another reach, so that it spans
 /// the same share of the workspace as it does of the KR6's (a calibration is only as good

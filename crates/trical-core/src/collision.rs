@@ -32,17 +32,44 @@ pub struct CapsuleSpec {
     pub radius_mm: f64,
 }
 
-/// An axis-aligned box in the world frame.
+/// A box in the world frame: axis-aligned, or turned by `rz_deg` about the vertical
+/// through its centre (an artifact's riser block on another placement).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxSpec {
     /// What it is.
     #[serde(default)]
     pub name: String,
-    /// Lower corner, mm.
+    /// Lower corner before the turn, mm.
     pub min_mm: [f64; 3],
-    /// Upper corner, mm.
+    /// Upper corner before the turn, mm.
     pub max_mm: [f64; 3],
+    /// Turn about the vertical through the box's centre, degrees (0: axis-aligned).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rz_deg: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl BoxSpec {
+    /// The box's centre, mm.
+    fn centre(&self) -> Vector3<f64> {
+        (Vector3::from(self.min_mm) + Vector3::from(self.max_mm)) / 2.0
+    }
+
+    /// Whether the segment `a`–`b` comes within `r` of the box: the segment turned into
+    /// the box's own axes, then [`segment_hits_inflated_box`].
+    pub fn hit_by(&self, a: &Vector3<f64>, b: &Vector3<f64>, r: f64) -> bool {
+        if self.rz_deg == 0.0 {
+            return segment_hits_inflated_box(a, b, &self.min_mm, &self.max_mm, r);
+        }
+        let c = self.centre();
+        let back = crate::frame::rot_z(-self.rz_deg.to_radians());
+        let (la, lb) = (c + back * (a - c), c + back * (b - c));
+        segment_hits_inflated_box(&la, &lb, &self.min_mm, &self.max_mm, r)
+    }
 }
 
 /// The collision model of a cell (`[collision]` of the cell TOML).
@@ -232,6 +259,7 @@ impl CollisionModel {
             if (0..3).any(|i| b.min_mm[i] > b.max_mm[i]) {
                 return Err(bad(f, "min_mm must be ≤ max_mm".into()));
             }
+            check_range(ck, || format!("{f}.rz_deg"), &[b.rz_deg], 180.0, "°")?;
         }
         Ok(())
     }
@@ -251,6 +279,48 @@ impl CollisionModel {
                 .filter(|c| c.frame >= 0)
                 .cloned()
                 .collect(),
+        }
+    }
+
+    /// The cell with its artifact parts (the boxes and the world capsules) moved by
+    /// `placement`, a turn by `rz_deg` about the vertical and a shift (an artifact
+    /// [`crate::artifact::Placement`]): capsules and box centres move, boxes turn with it.
+    pub fn with_artifact_moved(&self, placement: &Frame, rz_deg: f64) -> CollisionModel {
+        let boxes = self
+            .boxes
+            .iter()
+            .map(|b| {
+                let (c, half) = (
+                    b.centre(),
+                    (Vector3::from(b.max_mm) - Vector3::from(b.min_mm)) / 2.0,
+                );
+                let c = placement.transform_point(&c);
+                // Into (-180, 180].
+                let rz = -((180.0 - (b.rz_deg + rz_deg)).rem_euclid(360.0) - 180.0);
+                BoxSpec {
+                    name: b.name.clone(),
+                    min_mm: (c - half).into(),
+                    max_mm: (c + half).into(),
+                    rz_deg: rz,
+                }
+            })
+            .collect();
+        let capsules = self
+            .capsules
+            .iter()
+            .map(|c| match c.frame {
+                -1 => CapsuleSpec {
+                    from_mm: placement.transform_point(&Vector3::from(c.from_mm)).into(),
+                    to_mm: placement.transform_point(&Vector3::from(c.to_mm)).into(),
+                    ..c.clone()
+                },
+                _ => c.clone(),
+            })
+            .collect();
+        CollisionModel {
+            boxes,
+            capsules,
+            ..self.clone()
         }
     }
 
@@ -307,7 +377,7 @@ impl CollisionModel {
                 });
             }
             for b in &self.boxes {
-                if segment_hits_inflated_box(&p.a, &p.b, &b.min_mm, &b.max_mm, p.r + cl) {
+                if b.hit_by(&p.a, &p.b, p.r + cl) {
                     return Some(Hit {
                         part: name(p),
                         obstacle: b.name.clone(),
@@ -470,6 +540,7 @@ mod tests {
                 name: "riser".into(),
                 min_mm: [100.0, -10.0, 0.0],
                 max_mm: [120.0, 10.0, 50.0],
+                rz_deg: 0.0,
             }],
             capsules: vec![
                 CapsuleSpec {

@@ -28,7 +28,7 @@ pub mod term_selection;
 pub mod tracker;
 pub mod validate;
 
-pub use artifact::{Artifact, Ball};
+pub use artifact::{Artifact, Ball, PLACEMENT_ID_STRIDE, Placement};
 pub use chain::{Chain, Joints, Link, Workspace};
 pub use error::{CoreError, Result};
 pub use frame::Frame;

@@ -211,9 +211,22 @@ pub fn generate_pool(
     let mut rej = Rejections::default();
     let mut out = Vec::new();
     let margin = o.limit_margin_deg.to_radians();
+    // The pool size is per ball of the artifact; each placement adds its own.
     let per_ball = o.pool_orientations.div_ceil(artifact.balls.len().max(1));
-    let total = per_ball * artifact.balls.len();
-    for (bi, ball) in artifact.balls.iter().enumerate() {
+    let balls = artifact.placed_balls();
+    let total = per_ball * balls.len();
+    // Only one placement stands on the table at a time: each ball's poses are checked
+    // against the artifact where that ball's placement puts it.
+    let cells: Vec<CollisionModel> = std::iter::once(cell.clone())
+        .chain(
+            artifact
+                .placements
+                .iter()
+                .map(|p| cell.with_artifact_moved(&p.frame(), p.rz_deg)),
+        )
+        .collect();
+    for (bi, ball) in balls.iter().enumerate() {
+        let cell = &cells[Artifact::placement_of(ball.id).0.min(cells.len() - 1)];
         let centre = Vector3::from(ball.xyz_mm);
         for k in 0..per_ball {
             if k % 64 == 0 {
@@ -421,7 +434,8 @@ pub fn plan(
     let (cands, rejected) =
         generate_pool(model, artifact, cell, o, &mut |d, t| progress("pool", d, t))?;
     let params = model.identified_parameters();
-    let groups = artifact.balls.len();
+    let balls = artifact.placed_balls();
+    let groups = balls.len();
     let pool = pool_blocks(model, &cands, &params, groups);
     let quota = vec![o.per_ball; groups];
     let sel = detmax::detmax(&pool, &quota, &o.detmax, &mut |d, t| {
@@ -434,15 +448,26 @@ pub fn plan(
             .unwrap_or(180.0)
             .to_radians()
     });
-    let probes: Vec<Joints> = sel.poses.iter().map(|&i| cands[i].probe).collect();
-    let (order, travel_s) = order_for_travel(&probes, &speed);
-    let poses = order
-        .iter()
-        .map(|&k| {
-            let c = cands[sel.poses[k]];
-            (artifact.balls[c.ball_index].id, c)
-        })
-        .collect();
+    // Travel order within each placement, placements in turn: the operator moves the
+    // artifact once per placement.
+    let placement = |i: usize| Artifact::placement_of(balls[cands[i].ball_index].id).0;
+    let mut poses = Vec::with_capacity(sel.poses.len());
+    let mut travel_s = 0.0;
+    for k in 0..artifact.placement_count() {
+        let here: Vec<usize> = sel
+            .poses
+            .iter()
+            .copied()
+            .filter(|&i| placement(i) == k)
+            .collect();
+        let probes: Vec<Joints> = here.iter().map(|&i| cands[i].probe).collect();
+        let (order, t) = order_for_travel(&probes, &speed);
+        travel_s += t;
+        poses.extend(order.iter().map(|&j| {
+            let c = cands[here[j]];
+            (balls[c.ball_index].id, c)
+        }));
+    }
     Ok(Plan {
         pool_size: cands.len(),
         rejected,

@@ -260,13 +260,14 @@ pub fn ball_measurements(
     noise: &Noise,
     seed: u64,
 ) -> Result<Vec<BallMeasurement>> {
-    check_count("per_ball", per_ball.checked_mul(artifact.balls.len()))?;
+    let balls = artifact.placed_balls();
+    check_count("per_ball", per_ball.checked_mul(balls.len()))?;
     let chain = Chain::new(truth);
     let mut rng = StdRng::seed_from_u64(seed);
     let mut ws = Workspace::new();
     let margin = spread.margin_deg.to_radians();
-    let mut out = Vec::with_capacity(per_ball * artifact.balls.len());
-    for ball in &artifact.balls {
+    let mut out = Vec::with_capacity(per_ball * balls.len());
+    for ball in &balls {
         let centre = Vector3::from(ball.xyz_mm);
         let mut got = 0;
         let mut tries = 0;

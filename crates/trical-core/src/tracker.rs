@@ -291,6 +291,7 @@ mod tests {
             name: "riser".into(),
             min_mm: [0.0; 3],
             max_mm: [1.0; 3],
+            rz_deg: 0.0,
         });
         let v = m.without_artifact();
         assert!(v.boxes.is_empty());

@@ -88,6 +88,7 @@ fn the_artifact_is_no_obstacle_for_validation() {
         name: "everything".into(),
         min_mm: [-5000.0, -5000.0, -58.0],
         max_mm: [5000.0, 5000.0, 5000.0],
+        rz_deg: 0.0,
     });
     let o = ValidationOptions {
         count: 50,

@@ -187,6 +187,7 @@ proptest! {
                 .map(|(id, xyz_mm)| Ball { id, xyz_mm })
                 .collect(),
             nests_xyz_mm: None,
+            placements: Vec::new(),
         };
         prop_assert!(a.validate().is_ok(), "{:?}", a.validate());
         let text = a.to_toml_string();

@@ -177,6 +177,11 @@ pub struct CampaignSettings {
     /// Indicator stroke, mm: a reading beyond ±stroke/2 of the mastered zero cannot come
     /// from a working indicator (Sylvac S_Dial: 12.5 mm).
     pub stroke_mm: f64,
+    /// Which placement of the artifact stands on the table (`docs/formats.md`): `Some(k)`
+    /// measures placement k's poses and leaves the others for their own session (a real
+    /// cell: the operator moves the artifact between sessions); `None` measures every
+    /// pose (a simulated cell, where every placement's balls stand at once).
+    pub placement: Option<usize>,
 }
 
 impl Default for CampaignSettings {
@@ -187,6 +192,7 @@ impl Default for CampaignSettings {
             probe_vel_percent: 5,
             readback_tolerance_deg: 0.01,
             stroke_mm: 12.5,
+            placement: None,
         }
     }
 }
@@ -248,7 +254,18 @@ impl<'a> CampaignInputs<'a> {
     /// model's, and a plan's targets were chosen inside them).
     fn check(&self, settings: &CampaignSettings) -> Result<(), CampaignError> {
         settings.validate()?;
-        let known: Vec<u32> = self.artifact.balls.iter().map(|b| b.id).collect();
+        if let Some(k) = settings.placement
+            && k >= self.artifact.placement_count()
+        {
+            return Err(CampaignError::Settings(InvalidSetting {
+                field: "placement",
+                reason: format!(
+                    "placement {k} is not on the artifact, which has {} (0 = home)",
+                    self.artifact.placement_count()
+                ),
+            }));
+        }
+        let known: Vec<u32> = self.artifact.placed_balls().iter().map(|b| b.id).collect();
         for (i, p) in self.plan.poses.iter().enumerate() {
             if !known.contains(&p.ball) {
                 return Err(CampaignError::UnknownBall {
@@ -292,6 +309,8 @@ pub struct Summary {
     pub measured: usize,
     /// Poses skipped because an earlier session recorded them.
     pub skipped: usize,
+    /// Poses on other placements of the artifact, left for their own sessions.
+    pub elsewhere: usize,
     /// Centring moves in this session.
     pub centering_moves: usize,
     /// The measurements file.
@@ -875,6 +894,7 @@ pub async fn run<R: RobotLink, P: Probe>(
         summary: Summary {
             measured: 0,
             skipped: 0,
+            elsewhere: 0,
             centering_moves: 0,
             csv: folder.csv.clone(),
             mcap,
@@ -896,10 +916,25 @@ pub async fn run<R: RobotLink, P: Probe>(
         &format!("{total} poses planned, {recorded} already recorded"),
     );
     let mut result = Ok(());
+    let mut standing = None;
     for (i, pose) in plan.poses.iter().enumerate() {
         if s.folder.done.contains(&(i + 1)) {
             s.summary.skipped += 1;
             continue;
+        }
+        let (k, _) = Artifact::placement_of(pose.ball);
+        if settings.placement.is_some_and(|on| on != k) {
+            s.summary.elsewhere += 1;
+            continue;
+        }
+        if inputs.artifact.placement_count() > 1 && standing != Some(k) {
+            standing = Some(k);
+            let name = inputs.artifact.placement_name(k);
+            s.event(
+                i + 1,
+                "placement",
+                &format!("artifact at placement {k} ({name})"),
+            );
         }
         result = match s.check_stop(i + 1, "by the user") {
             Ok(()) => measure_pose(&mut s, robot, probe, (i + 1, pose), progress).await,
@@ -910,10 +945,14 @@ pub async fn run<R: RobotLink, P: Probe>(
         }
     }
     if result.is_ok() {
+        let elsewhere = match s.summary.elsewhere {
+            0 => String::new(),
+            n => format!("; {n} on other placements of the artifact"),
+        };
         s.event(
             0,
             "session_end",
-            &format!("{} of {total} poses recorded", s.recorded),
+            &format!("{} of {total} poses recorded{elsewhere}", s.recorded),
         );
     }
     let closed = s.close();

@@ -88,10 +88,12 @@ pub fn robot_hash(model: &RobotModel) -> String {
     Fnv::new().bytes(model.to_toml_string().as_bytes()).hex()
 }
 
-/// The identity of an artifact: FNV-1a over each ball's id (u32 LE) and centre (f64 LE).
+/// The identity of an artifact: FNV-1a over each ball's id (u32 LE) and centre (f64 LE),
+/// every placement's balls included (without placements, the home balls: the hash of
+/// folders recorded before placements existed).
 pub fn artifact_hash(artifact: &Artifact) -> String {
     artifact
-        .balls
+        .placed_balls()
         .iter()
         .fold(Fnv::new(), |h, b| {
             h.bytes(&b.id.to_le_bytes()).f64s(&b.xyz_mm)

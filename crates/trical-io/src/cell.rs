@@ -177,6 +177,10 @@ pub struct ConnectOptions {
     pub home_deg: Option<[f64; 6]>,
     /// Accept-residual centring: stop once every |reading| is below this, mm.
     pub accept_below_mm: Option<f64>,
+    /// The placement of the artifact on the table (index, 0 = home; see
+    /// [`trical_core::Artifact::placement_index`]). `None`: a real cell measures the
+    /// home placement; the simulated cell has every placement's balls and measures all.
+    pub placement: Option<usize>,
 }
 
 /// The robot of a connected cell: the simulated one or the KRL program over KUKAVARPROXY.
@@ -429,7 +433,11 @@ impl Cell {
     /// or the controller at `[robot] address` and the indicators of `[probe]`, with the
     /// campaign settings of [`Cell::campaign_settings`]. Must run inside a tokio runtime.
     pub async fn connect(&self, opts: &ConnectOptions) -> Result<Connected, CellError> {
-        let settings = self.campaign_settings(opts.accept_below_mm);
+        let mut settings = self.campaign_settings(opts.accept_below_mm);
+        settings.placement = match opts.placement {
+            None if self.robot.driver == "sim" => None,
+            k => Some(k.unwrap_or(0)),
+        };
         if self.robot.driver == "sim" {
             let (truth, artifact) = self.sim_truth()?;
             // Degrees straight into the physics: no radian round trip in the joints.
@@ -505,9 +513,14 @@ mod tests {
                 seed: 3,
                 home_deg: Some(home),
                 accept_below_mm: Some(0.01),
+                placement: None,
             }))
             .unwrap();
         assert!(conn.sim.is_some());
+        assert_eq!(
+            conn.settings.placement, None,
+            "the simulated cell has every placement"
+        );
         assert_eq!(conn.settings.centering.tolerance_mm, 3.0e-3);
         assert_eq!(conn.settings.centering.accept_below_mm, Some(0.01));
         let q = rt.block_on(conn.robot.joints()).unwrap();

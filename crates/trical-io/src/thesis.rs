@@ -154,7 +154,17 @@ pub struct ThesisOptions {
     pub tracker_pool: usize,
     /// Monte Carlo draws of the prediction.
     pub prediction_draws: usize,
+    /// More placements of the artifact in the TriCal campaign, turned about axis 1
+    /// (`trical_core::cell_layout::turned_placements`); 0: the thesis' one placement.
+    pub placements: usize,
+    /// The largest turn of those placements, degrees.
+    pub placement_span_deg: f64,
 }
+
+/// The operator's time to move the artifact to its next placement, s: unclamp, lift
+/// onto the next dowel holes, clamp, step clear (an estimate; the thesis moved it once,
+/// to remove it for validation, and gives no time).
+pub const PLACEMENT_MOVE_S: f64 = 120.0;
 
 impl Default for ThesisOptions {
     fn default() -> Self {
@@ -167,6 +177,8 @@ impl Default for ThesisOptions {
             tracker_poses: 80,
             tracker_pool: 3000,
             prediction_draws: 400,
+            placements: 0,
+            placement_span_deg: 60.0,
         }
     }
 }
@@ -461,7 +473,7 @@ pub fn tracker_calibration_on(
 
 /// The wall time of the thesis' TriCal campaign, s: 30 s per pose.
 fn thesis_campaign_s(cell: &ThesisCell, o: &ThesisOptions) -> f64 {
-    (o.per_ball * cell.artifact.balls.len()) as f64 * THESIS_CENTRING_S
+    (o.per_ball * cell.artifact.placed_balls().len()) as f64 * THESIS_CENTRING_S
 }
 
 /// The tracker half alone on a fresh realisation of seed `o.seed` (what the error model
@@ -522,6 +534,21 @@ pub fn run(
     out_dir: &Path,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<ThesisRun, ThesisError> {
+    let placed;
+    let cell = if o.placements > 0 {
+        let mut c = cell.clone();
+        c.artifact.placements = trical_core::cell_layout::turned_placements(
+            &c.nominal.base.frame(),
+            o.placements,
+            o.placement_span_deg,
+        )
+        .map_err(core("placements"))?;
+        c.artifact.validate().map_err(core("placements"))?;
+        placed = c;
+        &placed
+    } else {
+        cell
+    };
     // The validation poses depend on the nominal model and the seed only: drawn first so
     // the prediction can use them, measured after the campaign.
     let val_q = validation_pool(cell, o)?;
@@ -560,7 +587,7 @@ pub fn run(
         &out_dir.join("calibrated.toml"),
         Some(&out_dir.join("report.json")),
     )?;
-    let cell_time_s = sim.motion_seconds();
+    let cell_time_s = sim.motion_seconds() + o.placements as f64 * PLACEMENT_MOVE_S;
     // The validation continues on the robot the campaign left; a cell whose state was
     // lost is no reason to make up another robot.
     let mut physics = sim.physics().ok_or(ThesisError::CellLost)?;

@@ -162,6 +162,37 @@ fn tricals_protocol_matches_the_tracker_in_less_cell_time_than_the_thesis_protoc
 }
 
 #[test]
+fn two_turned_placements_bring_tricals_protocol_within_1_1_of_the_tracker() {
+    // Issue 15's bound, on the held-out seed where trical's one-placement protocol is
+    // worst (40: 1.27×, BENCHMARKS.md) and on seed 4 (1.14×). The artifact turned ±30°
+    // about axis 1, 7 poses per ball of each of the 3 placements (84 poses).
+    let c = cell();
+    for seed in [40u64, 4] {
+        let out = tempfile::tempdir().unwrap();
+        let o = ThesisOptions {
+            seed,
+            levers: Levers::TRICAL,
+            per_ball: 7,
+            placements: 2,
+            placement_span_deg: 30.0,
+            ..ThesisOptions::default()
+        };
+        let r = run(&c, &o, out.path(), &mut |_| {}).unwrap();
+        assert_eq!(r.measurements.len(), 84);
+        let on = |k: usize| {
+            r.measurements
+                .iter()
+                .filter(|m| trical_core::Artifact::placement_of(m.ball).0 == k)
+                .count()
+        };
+        assert_eq!((on(0), on(1), on(2)), (28, 28, 28));
+        assert!(r.cell_time_s > 2.0 * trical_io::thesis::PLACEMENT_MOVE_S);
+        let ratio = r.trical_stats.mean / r.tracker.tracker.mean;
+        assert!(ratio <= 1.1, "seed {seed}: TriCal/tracker {ratio:.3}");
+    }
+}
+
+#[test]
 fn a_cell_without_tracker_or_nests_is_refused_by_name() {
     let mut text = data("cells/thesis-cell.toml");
     let start = text.find("[tracker]").unwrap();

@@ -77,10 +77,11 @@ impl Artifact {
         self.inner.ball_diameter_mm
     }
 
-    /// The ball ids, in file order.
+    /// The ball ids, in file order, every placement's included (ball b of placement k
+    /// is k*1000 + b).
     #[getter]
     fn ids(&self) -> Vec<u32> {
-        self.inner.balls.iter().map(|b| b.id).collect()
+        self.inner.placed_balls().iter().map(|b| b.id).collect()
     }
 
     /// The centre of ball `id` in the world frame, mm, shape (3,). Raises
@@ -88,19 +89,19 @@ impl Artifact {
     fn centre<'py>(&self, py: Python<'py>, id: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let c = u32::try_from(id)
             .ok()
-            .and_then(|id| self.inner.balls.iter().find(|b| b.id == id))
+            .and_then(|id| self.inner.centre(id).ok())
             .ok_or_else(|| unknown_ball(id))?;
-        Ok(c.xyz_mm.to_vec().into_pyarray(py))
+        Ok(c.as_slice().to_vec().into_pyarray(py))
     }
 
     /// Every ball centre in the world frame, mm: shape (K, 3), rows in `ids` order.
     fn centres<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let rows: Vec<[f64; 3]> = self.inner.balls.iter().map(|b| b.xyz_mm).collect();
+        let rows: Vec<[f64; 3]> = self.inner.placed_balls().iter().map(|b| b.xyz_mm).collect();
         Array2::from(rows).into_pyarray(py)
     }
 
     fn __len__(&self) -> usize {
-        self.inner.balls.len()
+        self.inner.placed_balls().len()
     }
 
     fn __repr__(&self) -> String {

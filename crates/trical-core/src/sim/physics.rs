@@ -181,8 +181,15 @@ impl CellPhysics {
                     .filter(|s| s.is_finite() && *s > 0.0)
                     .unwrap_or(DEFAULT_SPEED_DEG_S)
             }),
+            // Every placement's balls at once: the campaign visits one placement at a
+            // time and the probe touches the nearest ball.
             balls: artifact
-                .map(|a| a.balls.iter().map(|b| Vector3::from(b.xyz_mm)).collect())
+                .map(|a| {
+                    a.placed_balls()
+                        .iter()
+                        .map(|b| Vector3::from(b.xyz_mm))
+                        .collect()
+                })
                 .unwrap_or_default(),
             opts,
             reported: home_deg,
@@ -221,14 +228,8 @@ impl CellPhysics {
         };
         let robot = TrueRobot::new(truth, errors, opts.seed);
         let mut p = CellPhysics::around(robot, truth, artifact, home_deg, opts);
-        let mut rng = StdRng::seed_from_u64(mix(opts.seed, u64::MAX));
-        let s = m.cmm_ball_um * 1e-3;
-        for b in &mut p.balls {
-            *b += Vector3::new(
-                normal(&mut rng, s),
-                normal(&mut rng, s),
-                normal(&mut rng, s),
-            );
+        if let Some(a) = artifact {
+            p.balls = true_balls(a, errors, opts.seed);
         }
         p
     }
@@ -407,6 +408,61 @@ impl CellPhysics {
     }
 }
 
+/// Where the balls of `artifact` really are in a simulated cell (seed `seed`): each
+/// ball off its CMM centre by the CMM's uncertainty (`cmm_ball_um`, once per physical
+/// ball), and each placement off its file frame by the error of measuring that frame
+/// through its three nests — each nest off by the SMR's seating (`nest_um`) and the
+/// CMM's uncertainty, the frame the best rigid fit of the nests (as the tracker's
+/// registration is, `sim::tracker`). Home-placement balls draw exactly what they drew
+/// before placements existed.
+fn true_balls(a: &Artifact, errors: &ErrorModel, seed: u64) -> Vec<Vector3<f64>> {
+    let m = &errors.measurement;
+    let mut rng = StdRng::seed_from_u64(mix(seed, u64::MAX));
+    let s = m.cmm_ball_um * 1e-3;
+    let home: Vec<Vector3<f64>> = a
+        .balls
+        .iter()
+        .map(|b| {
+            Vector3::from(b.xyz_mm)
+                + Vector3::new(
+                    normal(&mut rng, s),
+                    normal(&mut rng, s),
+                    normal(&mut rng, s),
+                )
+        })
+        .collect();
+    let mut out = home.clone();
+    let nests: Vec<Vector3<f64>> = a
+        .nests_xyz_mm
+        .map(|n| n.iter().map(|x| Vector3::from(*x)).collect())
+        .unwrap_or_default();
+    let mut rng = StdRng::seed_from_u64(mix(seed, u64::MAX - 1));
+    let sn = m.nest_um.hypot(m.cmm_ball_um) * 1e-3;
+    for p in &a.placements {
+        let f = p.frame();
+        let placed: Vec<Vector3<f64>> = nests.iter().map(|n| f.transform_point(n)).collect();
+        let measured: Vec<Vector3<f64>> = placed
+            .iter()
+            .map(|n| {
+                n + Vector3::new(
+                    normal(&mut rng, sn),
+                    normal(&mut rng, sn),
+                    normal(&mut rng, sn),
+                )
+            })
+            .collect();
+        // The file's frame is the measured one; the truth is off it by the fit's error.
+        let off = crate::validate::best_fit_rigid(&measured, &placed)
+            .map(|(t, _)| t)
+            .unwrap_or(Frame::IDENTITY);
+        out.extend(
+            home.iter()
+                .map(|b| off.transform_point(&f.transform_point(b))),
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,6 +567,7 @@ mod tests {
                 xyz_mm: [c[0], c[1], c[2]],
             }],
             nests_xyz_mm: None,
+            placements: Vec::new(),
         };
         let p = CellPhysics::new(&m, Some(&art), HOME, PhysicsOptions::default());
         let r = p.readings();
