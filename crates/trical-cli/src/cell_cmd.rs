@@ -35,6 +35,13 @@ pub struct NewArgs {
     /// The probe's mass on the flange, kg.
     #[arg(long, default_value_t = LayoutOptions::default().payload_kg, value_name = "KG")]
     payload_kg: f64,
+    /// More placements of the artifact, turned about the robot's axis 1 (written into
+    /// OUT/artifact.toml as [[placements]]; measured one per session).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    placements: usize,
+    /// The largest turn of those placements, degrees.
+    #[arg(long, default_value_t = 60.0, value_name = "DEG")]
+    placement_span_deg: f64,
     /// Replace the files of an earlier cell in OUT.
     #[arg(long)]
     force: bool,
@@ -50,7 +57,8 @@ pub fn run(c: &CellCmd, json: bool) -> anyhow::Result<()> {
         payload_kg: a.payload_kg,
         ..LayoutOptions::default()
     };
-    let cell = new_cell(&robot, &artifact, &a.out, &o, a.force)?;
+    let turns = Some((a.placements, a.placement_span_deg));
+    let cell = new_cell(&robot, &artifact, &a.out, &o, turns, a.force)?;
     let short = cell.short_balls();
     if !short.is_empty() {
         log::warn!(

@@ -340,7 +340,15 @@ fn measure_step(
             &mut pr,
             &campaign::CampaignInputs::new(plan_file, &inp.nominal, &inp.artifact),
             &a.out,
-            &CampaignSettings::default(),
+            &CampaignSettings {
+                // A robot trical has never seen: its base and links may put the balls
+                // beyond the probe's capture; aim by what the poses measured.
+                correct_approach_mm: a
+                    .robot
+                    .is_some()
+                    .then_some(trical_core::approach::DEFAULT_MAX_CORRECTION_MM),
+                ..CampaignSettings::default()
+            },
             false,
             Arc::new(AtomicBool::new(false)),
             &mut |g| {

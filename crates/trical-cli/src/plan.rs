@@ -24,7 +24,8 @@ pub struct PlanArgs {
     /// Poses per ball.
     #[arg(long, default_value_t = 20)]
     per_ball: usize,
-    /// Orientation samples for the pool, over all balls (each gives up to 8 IK branches).
+    /// Orientation samples for the pool, over the artifact's balls (each gives up to 8 IK
+    /// branches; each placement of the artifact adds as many).
     #[arg(long, default_value_t = 4000)]
     pool: usize,
     /// Random seed (pool and DETMAX starts).

@@ -144,18 +144,21 @@ fn a_proposed_cell_plans_and_does_not_overwrite() {
 /// nominal / calibrated, and calibrated / floor inside the calibrated arm volume (the
 /// floor: the true robot's own error on the same validation points, from the unmodelled
 /// errors and tracker noise).
-fn demo_ratio(model: &str, seed: u64) -> (f64, f64, f64) {
+fn demo_ratio(model: &str, seed: u64, extra: &[&str]) -> (f64, f64, f64) {
     let dir = tempfile::tempdir().unwrap();
-    let (code, out, err) = trical(&[
+    let seed_s = seed.to_string();
+    let mut args = vec![
         "--json",
         "demo",
         "--robot",
         model,
         "--seed",
-        &seed.to_string(),
+        &seed_s,
         "--out",
         s(dir.path()),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let (code, out, err) = trical(&args);
     assert_eq!(code, 0, "{model} seed {seed}: {err}");
     let v = &json(&out)["validation"];
     let f = |k: &str| v[k]["mean"].as_f64().unwrap();
@@ -172,7 +175,7 @@ fn mean(r: &[(f64, f64, f64)], k: usize) -> f64 {
 }
 
 fn ratios(model: &str, seeds: &[u64]) -> Vec<(f64, f64, f64)> {
-    seeds.iter().map(|&k| demo_ratio(model, k)).collect()
+    seeds.iter().map(|&k| demo_ratio(model, k, &[])).collect()
 }
 
 /// The thesis' KR6 from its URDF in a proposed cell: the URDF has the hand model's link
@@ -245,24 +248,21 @@ fn an_abb_calibrates_to_the_floor_inside_its_calibrated_volume_only() {
         "IRB 2400 inside the calibrated volume: {r:?}"
     );
     assert!(mean(&r, 0) > mean(&r, 2), "{r:?}");
-    // Seed 3: a nominal approach misses the ball; the campaign stops, says so and keeps
-    // what it measured.
-    let dir = tempfile::tempdir().unwrap();
-    let (code, _, err) = trical(&[
-        "demo",
-        "--robot",
-        "data/robots/abb-irb2400.toml",
-        "--seed",
-        "3",
-        "--out",
-        s(dir.path()),
-    ]);
-    assert_ne!(code, 0);
-    assert!(
-        err.contains("not touching the ball") && err.contains("poses are recorded"),
-        "{err}"
-    );
-    assert!(dir.path().join("measurements.csv").exists());
+    // Two more placements of the artifact, turned ±60° about axis 1: the same balls at
+    // other q1 tell the base tilt from the shoulder's offset, and the whole-workspace
+    // error falls (BENCHMARKS.md, "any robot"), though not yet to 1.5× the floor.
+    let turned: Vec<_> = [1u64, 2]
+        .iter()
+        .map(|&k| {
+            demo_ratio(
+                "data/robots/abb-irb2400.toml",
+                k,
+                &["--placements", "2", "--per-ball", "7"],
+            )
+        })
+        .collect();
+    assert!(mean(&turned, 0) < 0.75 * mean(&r, 0), "{turned:?} vs {r:?}");
+    assert!(mean(&turned, 2) <= 1.5, "{turned:?}");
 }
 
 /// ZYX angles (degrees) of a 4×4 pose matrix as `trical fk --json` gives it.

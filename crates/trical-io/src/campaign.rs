@@ -22,7 +22,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use thiserror::Error;
-use trical_core::{Artifact, Chain, RobotModel};
+use trical_core::approach::{ApproachCorrection, shifted_joints};
+use trical_core::jacobian::JacobianWorkspace;
+use trical_core::{Artifact, Chain, RobotModel, Workspace};
 
 use crate::campaign_identity::CampaignIdentity;
 use crate::campaign_lock::{CampaignLock, LockError, LockHolder};
@@ -182,6 +184,10 @@ pub struct CampaignSettings {
     /// cell: the operator moves the artifact between sessions); `None` measures every
     /// pose (a simulated cell, where every placement's balls stand at once).
     pub placement: Option<usize>,
+    /// Aim each pose by the nominal model's error the poses recorded so far measured
+    /// (`trical_core::approach`), up to this many mm; `None`: send the plan's joints as
+    /// they are (the thesis' procedure).
+    pub correct_approach_mm: Option<f64>,
 }
 
 impl Default for CampaignSettings {
@@ -193,6 +199,7 @@ impl Default for CampaignSettings {
             readback_tolerance_deg: 0.01,
             stroke_mm: 12.5,
             placement: None,
+            correct_approach_mm: None,
         }
     }
 }
@@ -208,6 +215,9 @@ impl CampaignSettings {
             "°",
         )?;
         positive("probe.stroke_mm", self.stroke_mm, "mm")?;
+        if let Some(m) = self.correct_approach_mm {
+            positive("centering.correct_approach_mm", m, "mm")?;
+        }
         for (field, v) in [
             ("travel_vel_percent", self.travel_vel_percent),
             ("probe_vel_percent", self.probe_vel_percent),
@@ -631,6 +641,88 @@ struct Session<'a> {
     settings: &'a CampaignSettings,
     readback: Readback,
     stop: Arc<AtomicBool>,
+    artifact: &'a Artifact,
+    model: &'a RobotModel,
+    aim: Aim,
+}
+
+/// The approach correction of a session (`CampaignSettings::correct_approach_mm`).
+struct Aim {
+    estimate: ApproachCorrection,
+    ws: Workspace,
+    jw: JacobianWorkspace,
+}
+
+impl Session<'_> {
+    /// The approach and probe joints to send for `pose`, degrees: the plan's, or aimed
+    /// by the estimated model error at its ball (an `aim` event says by how much).
+    fn aimed(
+        &mut self,
+        idx: usize,
+        pose: &PlannedPose,
+    ) -> Result<([f64; 6], [f64; 6]), CampaignError> {
+        let planned = (pose.approach_deg, pose.probe_deg);
+        let (Some(max), Ok(centre)) = (
+            self.settings.correct_approach_mm,
+            self.artifact.centre(pose.ball),
+        ) else {
+            return Ok(planned);
+        };
+        let offset = self.aim.estimate.offset(pose.ball, &centre);
+        if offset.norm() < 0.05 {
+            return Ok(planned);
+        }
+        let chain = &self.readback.chain;
+        let mut out = [[0.0; 6]; 2];
+        for (k, (which, q)) in [("approach", pose.approach_deg), ("probe", pose.probe_deg)]
+            .into_iter()
+            .enumerate()
+        {
+            let q = q.map(f64::to_radians);
+            let shifted =
+                shifted_joints(chain, &q, &offset, max, &mut self.aim.ws, &mut self.aim.jw)
+                    .map_err(|e| CampaignError::Centering {
+                        pose: idx,
+                        ball: pose.ball,
+                        reason: format!("cannot aim the {which} pose: {e}"),
+                        done: self.recorded,
+                        total: self.total,
+                    })?;
+            trical_core::model::check_joints_within_limits(self.model, &shifted, 0.0).map_err(
+                |source| CampaignError::TargetOutsideLimits {
+                    pose: idx,
+                    which,
+                    source,
+                },
+            )?;
+            out[k] = shifted.map(f64::to_degrees);
+        }
+        self.event(
+            idx,
+            "aim",
+            &format!(
+                "targets moved by [{:.3}, {:.3}, {:.3}] mm (world), from {} recorded poses",
+                offset.x,
+                offset.y,
+                offset.z,
+                self.aim.estimate.len()
+            ),
+        );
+        Ok((out[0], out[1]))
+    }
+
+    /// Learn from a recorded pose: where the nominal model puts its point.
+    fn learn(&mut self, ball: u32, q_deg: &[f64; 6], r: &[f64; 3]) {
+        if self.settings.correct_approach_mm.is_none() {
+            return;
+        }
+        if let Ok(centre) = self.artifact.centre(ball) {
+            let q = q_deg.map(f64::to_radians);
+            let tcp = self.readback.chain.fk(&q, &mut self.aim.ws);
+            let predicted = tcp.transform_point(&nalgebra::Vector3::from(*r));
+            self.aim.estimate.record(ball, predicted, centre);
+        }
+    }
 }
 
 impl Session<'_> {
@@ -754,6 +846,7 @@ async fn centre<R: RobotLink, P: Probe>(
     robot: &mut R,
     probe: &mut P,
     (idx, pose): (usize, &PlannedPose),
+    approach: [f64; 6],
     mut q: [f64; 6],
     progress: &mut dyn FnMut(Progress),
 ) -> Result<([f64; 3], [f64; 6]), CampaignError> {
@@ -799,9 +892,7 @@ async fn centre<R: RobotLink, P: Probe>(
             Action::Fail(f) => {
                 s.event(idx, "centering_failed", &f.to_string());
                 // Back off before stopping: never leave the probe pressed on the ball.
-                let _ = robot
-                    .ptp(pose.approach_deg, s.settings.probe_vel_percent)
-                    .await;
+                let _ = robot.ptp(approach, s.settings.probe_vel_percent).await;
                 return Err(CampaignError::Centering {
                     pose: idx,
                     ball: pose.ball,
@@ -851,14 +942,16 @@ async fn measure_pose<R: RobotLink, P: Probe>(
     let at = (idx, pose.ball);
     let (travel, slow) = (s.settings.travel_vel_percent, s.settings.probe_vel_percent);
     s.event(idx, "pose_start", &format!("ball {}", pose.ball));
-    ptp(s, robot, at, "ptp_approach", pose.approach_deg, travel).await?;
-    let q = ptp(s, robot, at, "ptp_probe", pose.probe_deg, slow).await?;
+    let (approach, probe_at) = s.aimed(idx, pose)?;
+    ptp(s, robot, at, "ptp_approach", approach, travel).await?;
+    let q = ptp(s, robot, at, "ptp_probe", probe_at, slow).await?;
     let moves_before = s.summary.centering_moves;
-    let (r, q) = centre(s, robot, probe, (idx, pose), q, progress).await?;
+    let (r, q) = centre(s, robot, probe, (idx, pose), approach, q, progress).await?;
     record_row(s, at, &q, &r)?;
+    s.learn(pose.ball, &q, &r);
     let moves = s.summary.centering_moves - moves_before;
     s.event(idx, "recorded", &format!("{moves} centring moves"));
-    ptp(s, robot, at, "ptp_retract", pose.approach_deg, slow).await?;
+    ptp(s, robot, at, "ptp_retract", approach, slow).await?;
     progress(Progress {
         done: s.recorded,
         total: s.total,
@@ -904,6 +997,13 @@ pub async fn run<R: RobotLink, P: Probe>(
         settings,
         readback: Readback::new(inputs.model, settings.readback_tolerance_deg),
         stop,
+        artifact: inputs.artifact,
+        model: inputs.model,
+        aim: Aim {
+            estimate: ApproachCorrection::new(),
+            ws: Workspace::new(),
+            jw: JacobianWorkspace::new(),
+        },
     };
     if let Some(h) = s.folder.lock.taken_over() {
         let detail = format!("stale lock of {h} (not running) taken over");

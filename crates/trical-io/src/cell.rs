@@ -92,6 +92,23 @@ pub struct CenteringSection {
     pub max_step_mm: f64,
     /// Give up after this many moves.
     pub max_iterations: usize,
+    /// Moves allowed per pose with an indicator out of contact (default
+    /// [`crate::centering::DEFAULT_CONTACT_MOVES`]; 0: stop at the first ERR3).
+    #[serde(default = "default_contact_moves")]
+    pub contact_moves: usize,
+    /// Aim each pose by the model error the recorded poses measured, up to this many mm
+    /// (default [`trical_core::approach::DEFAULT_MAX_CORRECTION_MM`]; 0: send the plan's
+    /// joints unchanged, the thesis' procedure).
+    #[serde(default = "default_correct_approach_mm")]
+    pub correct_approach_mm: f64,
+}
+
+fn default_contact_moves() -> usize {
+    crate::centering::DEFAULT_CONTACT_MOVES
+}
+
+fn default_correct_approach_mm() -> f64 {
+    trical_core::approach::DEFAULT_MAX_CORRECTION_MM
 }
 
 /// `[artifact]`.
@@ -398,7 +415,9 @@ impl Cell {
                 max_step_mm: c.max_step_mm,
                 max_iterations: c.max_iterations,
                 accept_below_mm,
+                contact_moves: c.contact_moves,
             },
+            correct_approach_mm: (c.correct_approach_mm != 0.0).then_some(c.correct_approach_mm),
             readback_tolerance_deg: self
                 .robot
                 .readback_tolerance_deg

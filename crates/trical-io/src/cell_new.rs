@@ -67,15 +67,25 @@ pub enum NewCellError {
 
 /// Propose a cell for `robot` (tool frame = its flange) around `artifact` and write it
 /// into `dir` (created if needed; `replace`: overwrite an earlier cell's files, which
-/// are otherwise left untouched with an error).
+/// are otherwise left untouched with an error). `turns`: (count, largest turn in
+/// degrees) of more placements of the artifact turned about the placed robot's axis 1
+/// ([`trical_core::cell_layout::turned_placements`]), written into the artifact file.
 pub fn new_cell(
     robot: &RobotModel,
     artifact: &Artifact,
     dir: &Path,
     o: &LayoutOptions,
+    turns: Option<(usize, f64)>,
     replace: bool,
 ) -> Result<NewCell, NewCellError> {
     let layout = propose_cell(robot, artifact, o)?;
+    let mut artifact = artifact.clone();
+    if let Some((n, span)) = turns {
+        artifact.placements =
+            trical_core::cell_layout::turned_placements(&layout.model.base.frame(), n, span)?;
+        artifact.validate()?;
+    }
+    let artifact = &artifact;
     let existing: Vec<String> = FILES
         .iter()
         .filter(|f| dir.join(f).exists())
@@ -96,7 +106,7 @@ pub fn new_cell(
         &mut |_, _| {},
     )?;
     let candidates = artifact
-        .balls
+        .placed_balls()
         .iter()
         .enumerate()
         .map(|(i, b)| (b.id, pool.iter().filter(|c| c.ball_index == i).count()))
@@ -155,6 +165,8 @@ fn cell_text(l: &CellLayout) -> Result<String, CoreError> {
             tolerance_um: 3.0,
             max_step_mm: 1.0,
             max_iterations: 20,
+            contact_moves: crate::centering::DEFAULT_CONTACT_MOVES,
+            correct_approach_mm: trical_core::approach::DEFAULT_MAX_CORRECTION_MM,
         },
         artifact: ArtifactSection {
             file: "artifact.toml".into(),

@@ -3,9 +3,22 @@
 //! tool move, or that it is done, or why it stops. The cell runner does the I/O.
 //!
 //! Safety first: every move is clamped to `max_step_mm`; a move is only commanded while
-//! all three indicators touch the ball; it stops on divergence (the residual grows twice
-//! in a row), on a stalled reading (no change over three moves, e.g. a stuck plunger) and
-//! at the iteration limit. Prefer stopping to guessing.
+//! at least one indicator touches the ball, and then only along the axes of those that
+//! touch, by what they read (at most `contact_moves` such moves per pose); it stops on
+//! divergence (the residual grows twice in a row), on a stalled reading (no change over
+//! three moves, e.g. a stuck plunger) and at the iteration limit. Prefer stopping to
+//! guessing.
+//!
+//! Why moves with an indicator out of contact are safe and bounded: indicator k is out
+//! when the ball's centre lies beyond its flat tip across its axis (hypot of the other
+//! two components > the tip radius) or beyond its stroke. An indicator that touches reads
+//! the centre's component along its own axis exactly, so moving by the touching
+//! components centres those axes without pressing any plunger further; with one or two
+//! indicators in contact, the others come into contact within two unclamped moves
+//! (`docs/formats.md`, `trical measure`). An indicator pushed past its stroke also says
+//! ERR3: no move goes along its axis, so it is never pressed further, and after
+//! `contact_moves` moves centring stops. None in contact: nothing is known, and centring
+//! stops (ERR3).
 
 /// Settings (the cell file's `[centering]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,7 +32,15 @@ pub struct CenteringSettings {
     /// Accept-residual mode: done as soon as every |reading| is below this coarse bound,
     /// mm (the measurement equation uses the residual). None: full centring.
     pub accept_below_mm: Option<f64>,
+    /// Moves allowed per pose while an indicator is out of contact (ERR3), along the
+    /// touching indicators' axes only; 0: stop at the first ERR3 (the thesis' rule).
+    pub contact_moves: usize,
 }
+
+/// Default [`CenteringSettings::contact_moves`]: two unclamped moves bring every
+/// indicator into contact (module docs); at the default 1 mm step, the tip radius
+/// (5.75 mm) takes six.
+pub const DEFAULT_CONTACT_MOVES: usize = 8;
 
 impl Default for CenteringSettings {
     fn default() -> Self {
@@ -28,6 +49,7 @@ impl Default for CenteringSettings {
             max_step_mm: 1.0,
             max_iterations: 20,
             accept_below_mm: None,
+            contact_moves: DEFAULT_CONTACT_MOVES,
         }
     }
 }
@@ -124,6 +146,7 @@ pub struct Centering {
     last: Option<[f64; 3]>,
     growing: usize,
     still: usize,
+    contact_moves: usize,
 }
 
 fn norm(v: &[f64; 3]) -> f64 {
@@ -139,6 +162,7 @@ impl Centering {
             last: None,
             growing: 0,
             still: 0,
+            contact_moves: 0,
         }
     }
 
@@ -147,16 +171,39 @@ impl Centering {
         self.moves
     }
 
+    /// Moves commanded while an indicator was out of contact.
+    pub fn contact_moves(&self) -> usize {
+        self.contact_moves
+    }
+
     /// The next action for the readings just taken (None = that indicator said ERR3).
     pub fn step(&mut self, readings: [Option<f64>; 3]) -> Action {
+        let s = self.settings;
         let mut r = [0.0; 3];
+        let mut missing = None;
         for (k, v) in readings.iter().enumerate() {
             match v {
                 Some(x) if x.is_finite() => r[k] = *x,
-                _ => return Action::Fail(CenteringFailure::NoContact(k)),
+                _ => {
+                    missing.get_or_insert(k);
+                }
             }
         }
-        let s = &self.settings;
+        if let Some(k) = missing {
+            let touching = readings.iter().flatten().filter(|x| x.is_finite()).count();
+            if touching == 0
+                || self.contact_moves >= s.contact_moves
+                || self.moves >= s.max_iterations
+            {
+                return Action::Fail(CenteringFailure::NoContact(k));
+            }
+            // Along the touching axes by what they read (0 along the others); the
+            // divergence and stall checks start again once all three touch.
+            self.contact_moves += 1;
+            self.moves += 1;
+            self.last = None;
+            return Action::Move(clamped(&r, s.max_step_mm));
+        }
         let worst = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if worst < s.tolerance_mm || s.accept_below_mm.is_some_and(|b| worst < b) {
             return Action::Done(r);
@@ -184,14 +231,15 @@ impl Centering {
         self.last = Some(r);
         self.moves += 1;
         // The ball centre is at r in the TCP frame: move the TCP there, at most max_step.
-        let n = norm(&r);
-        let k = if n > s.max_step_mm {
-            s.max_step_mm / n
-        } else {
-            1.0
-        };
-        Action::Move([r[0] * k, r[1] * k, r[2] * k])
+        Action::Move(clamped(&r, s.max_step_mm))
     }
+}
+
+/// `r` shortened to at most `max` (Euclidean).
+fn clamped(r: &[f64; 3], max: f64) -> [f64; 3] {
+    let n = norm(r);
+    let k = if n > max { max / n } else { 1.0 };
+    [r[0] * k, r[1] * k, r[2] * k]
 }
 
 #[cfg(test)]
@@ -299,10 +347,19 @@ mod tests {
     #[test]
     fn stops_on_no_contact_divergence_stall_and_the_limit() {
         let s = CenteringSettings::default();
-        let mut c = Centering::new(s);
+        let strict = CenteringSettings {
+            contact_moves: 0,
+            ..s
+        };
+        let mut c = Centering::new(strict);
         assert_eq!(
             c.step([Some(0.1), None, Some(0.0)]),
             Action::Fail(CenteringFailure::NoContact(1))
+        );
+        // By default: a move along the touching axes only.
+        assert_eq!(
+            Centering::new(s).step([Some(0.1), None, Some(0.0)]),
+            Action::Move([0.1, 0.0, 0.0])
         );
         let mut c = Centering::new(s);
         assert!(matches!(
@@ -374,5 +431,92 @@ mod tests {
             Action::Done([0.15, -0.1, 0.05])
         );
         let _ = Vector3::<f64>::zeros();
+    }
+
+    /// Centre a ball whose centre is at `r` in the TCP frame with the simulated probe
+    /// (no noise): each move takes the TCP by `d` in its own frame, so the centre goes to
+    /// `r - d`. Returns the moves (and asserts each only along touching axes).
+    fn run_from(mut r: Vector3<f64>, settings: CenteringSettings) -> (Action, Vec<[f64; 3]>) {
+        let probe = ProbeModel {
+            noise_mm: 0.0,
+            ..ProbeModel::default()
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+        let mut c = Centering::new(settings);
+        let mut moves = Vec::new();
+        loop {
+            let readings = probe.readings(&r, &mut rng);
+            match c.step(readings) {
+                Action::Move(d) => {
+                    assert!(norm(&d) <= settings.max_step_mm + 1e-12, "{d:?}");
+                    for k in 0..3 {
+                        if readings[k].is_none() {
+                            assert_eq!(d[k], 0.0, "moved along indicator {k}, out of contact");
+                        }
+                    }
+                    moves.push(d);
+                    r -= Vector3::from(d);
+                }
+                other => return (other, moves),
+            }
+        }
+    }
+
+    #[test]
+    fn an_indicator_out_of_contact_is_brought_in_by_moves_along_the_touching_ones() {
+        // 6 mm along x: indicators 2 and 3 are beyond their tips (5.75 mm), 1 touches.
+        let r = Vector3::new(6.0, 0.5, -0.3);
+        let probe = ProbeModel::default();
+        let first = probe.readings(&r, &mut rand::rngs::StdRng::seed_from_u64(0));
+        assert!(first[0].is_some() && first[1].is_none() && first[2].is_none());
+        let settings = CenteringSettings::default();
+        let (end, moves) = run_from(r, settings);
+        let Action::Done(res) = end else {
+            panic!("{end:?}")
+        };
+        assert!(
+            res.iter().all(|v| v.abs() < settings.tolerance_mm),
+            "{res:?}"
+        );
+        // The 1 mm step needs a move per millimetre beyond the tip, then centring.
+        assert!(
+            moves.len() > 2 && moves.len() <= settings.max_iterations,
+            "{}",
+            moves.len()
+        );
+        // The thesis' rule: no move at the first ERR3.
+        let strict = CenteringSettings {
+            contact_moves: 0,
+            ..settings
+        };
+        assert_eq!(
+            run_from(r, strict),
+            (Action::Fail(CenteringFailure::NoContact(1)), vec![])
+        );
+        // No indicator in contact: nothing is known, no move.
+        let (end, moves) = run_from(Vector3::new(9.0, 9.0, 9.0), settings);
+        assert_eq!(end, Action::Fail(CenteringFailure::NoContact(0)));
+        assert!(moves.is_empty());
+    }
+
+    #[test]
+    fn contact_moves_are_bounded_when_contact_never_comes() {
+        // A lying line: indicator 1 keeps reading 1 mm, the others never touch.
+        let settings = CenteringSettings {
+            contact_moves: 3,
+            ..CenteringSettings::default()
+        };
+        let mut c = Centering::new(settings);
+        for _ in 0..3 {
+            assert_eq!(
+                c.step([Some(1.0), None, None]),
+                Action::Move([1.0, 0.0, 0.0])
+            );
+        }
+        assert_eq!(
+            c.step([Some(1.0), None, None]),
+            Action::Fail(CenteringFailure::NoContact(1))
+        );
+        assert_eq!(c.contact_moves(), 3);
     }
 }
