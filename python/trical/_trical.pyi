@@ -899,6 +899,8 @@ def plan(
     starts: int = 4,
     clearance_mm: float = 30.0,
     harmonics: bool = False,
+    objective: str = "o1",
+    validation_q_deg: npt.ArrayLike | None = None,
 ) -> Plan:
     """Plan ``per_ball`` probe poses at every ball of ``artifact`` for the nominal
     ``robot`` (thesis §4.1, §4.4; what ``trical plan`` does), without the GIL.
@@ -924,8 +926,14 @@ def plan(
     :param harmonics: plan for :func:`identify` with ``harmonics=True``: O1 over the
         model's parameters and every joint's transmission terms (``trical plan
         --harmonics``).
+    :param objective: ``"o1"`` (DETMAX, the thesis') or ``"accuracy"``: after O1, the
+        poses exchanged to minimise the mean predicted position variance over
+        ``validation_q_deg`` (``trical plan --objective accuracy``).
+    :param validation_q_deg: (N, 6) joint sets, degrees, where the plan should be
+        accurate (e.g. :func:`plan_validation`); required with ``"accuracy"``.
     :raises ValueError: ``per_ball``, ``pool`` or ``starts`` of 0, a negative or
-        non-finite ``clearance_mm``.
+        non-finite ``clearance_mm``, an unknown ``objective``, ``"accuracy"`` without
+        validation poses, a non-finite joint.
     :raises TypeError: ``cell`` is neither a Cell nor a path.
     :raises TricalIOError: the cell file cannot be read.
     :raises ModelError: the cell file is malformed or invalid.

@@ -326,3 +326,26 @@ def test_cell_errors_name_the_cell_or_collision_model(cell_path: Path, tmp_path:
     with pytest.raises(trical.ModelError, match=r"collision model: `collision.clearance_mm`") as e:
         trical.Cell.from_toml(bad)
     assert e.value.path == str(bad) and e.value.field == "collision.clearance_mm"
+
+
+# --- The accuracy objective ---------------------------------------------------------------
+
+
+def test_plan_for_accuracy_keeps_each_balls_count_and_records_its_objective(
+    nominal: trical.Robot, artifact: trical.Artifact, cell: trical.Cell
+) -> None:
+    validation = trical.plan_validation(nominal, cell, count=60, seed=3)
+    o1 = trical.plan(nominal, artifact, cell, per_ball=8, pool=POOL, seed=0)
+    acc = trical.plan(
+        nominal, artifact, cell, per_ball=8, pool=POOL, seed=0,
+        objective="accuracy", validation_q_deg=validation,
+    )
+    assert sorted(acc.ball.tolist()) == sorted(o1.ball.tolist())
+    assert not np.array_equal(np.sort(acc.probe_deg, axis=0), np.sort(o1.probe_deg, axis=0))
+    record = json.loads(acc.to_json())["accuracy"]
+    assert record["variance"] < record["o1_variance"] and record["exchanges"] > 0
+    assert "accuracy" not in json.loads(o1.to_json())
+    with pytest.raises(ValueError, match="validation poses"):
+        trical.plan(nominal, artifact, cell, per_ball=8, pool=POOL, objective="accuracy")
+    with pytest.raises(ValueError, match='"best" is not o1 or accuracy'):
+        trical.plan(nominal, artifact, cell, per_ball=8, pool=POOL, objective="best")

@@ -91,7 +91,7 @@ pub struct DemoArgs {
     #[arg(long, value_enum, default_value_t = ProtocolArg::Thesis, requires = "thesis")]
     pub protocol: ProtocolArg,
     /// With --thesis: the thesis' protocol with only these of trical's levers (to measure
-    /// each alone; BENCHMARKS.md): plan-harmonics, identify-harmonics, accept.
+    /// each alone; BENCHMARKS.md): plan-harmonics, identify-harmonics, accept, accuracy.
     #[arg(
         long,
         value_enum,
@@ -120,6 +120,8 @@ pub enum LeverArg {
     IdentifyHarmonics,
     /// Accept-residual centring.
     Accept,
+    /// After O1, plan for the mean predicted error over validation-like poses.
+    Accuracy,
 }
 
 impl DemoArgs {
@@ -137,6 +139,7 @@ impl DemoArgs {
             accept_below_mm: on
                 .contains(&LeverArg::Accept)
                 .then_some(trical_io::thesis::TRICAL_ACCEPT_BELOW_MM),
+            plan_accuracy: on.contains(&LeverArg::Accuracy),
         }
     }
 }

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use trical_core::plan::{PlanOptions, plan};
+use trical_core::plan::{PlanOptions, plan_with_objective};
 use trical_io::cell::Cell;
 use trical_io::plan_file::PlanFile;
 use trical_io::plan_prediction::predict_plan;
@@ -53,6 +53,35 @@ pub struct PlanArgs {
     /// `theta<i>_sin1..cos2`, and the prediction over them all.
     #[arg(long)]
     harmonics: bool,
+    /// What the plan optimises: `o1` (the thesis' DETMAX) or `accuracy` (after O1, the
+    /// mean predicted error over the --validation poses, which it then needs).
+    #[arg(long, default_value = "o1", value_name = "o1|accuracy")]
+    objective: String,
+}
+
+/// The error model and the validation poses (rad) of `--errors` / `--validation`.
+fn prediction_inputs(
+    a: &PlanArgs,
+) -> anyhow::Result<(
+    trical_core::sim::error_model::ErrorModel,
+    Option<Vec<trical_core::Joints>>,
+)> {
+    let errors = match &a.errors {
+        Some(f) => trical_io::files::read_error_model(f)?,
+        None => {
+            trical_core::sim::error_model::ErrorModel::from_toml_str(crate::data::THESIS_ERRORS)?
+        }
+    };
+    let validation = match &a.validation {
+        Some(f) => Some(
+            crate::joints_csv::read(f)?
+                .iter()
+                .map(|q| q.map(f64::to_radians))
+                .collect(),
+        ),
+        None => None,
+    };
+    Ok((errors, validation))
 }
 
 /// Run `trical plan`.
@@ -66,21 +95,7 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     let artifact = trical_io::read_artifact(&a.artifact)?;
     let cell = Cell::read(&a.cell)?;
     // Inputs of the prediction are read before the work, so a bad file costs nothing.
-    let errors = match &a.errors {
-        Some(f) => trical_io::files::read_error_model(f)?,
-        None => {
-            trical_core::sim::error_model::ErrorModel::from_toml_str(crate::data::THESIS_ERRORS)?
-        }
-    };
-    let validation: Option<Vec<trical_core::Joints>> = match &a.validation {
-        Some(f) => Some(
-            crate::joints_csv::read(f)?
-                .iter()
-                .map(|q| q.map(f64::to_radians))
-                .collect(),
-        ),
-        None => None,
-    };
+    let (errors, validation) = prediction_inputs(a)?;
     let mut o = PlanOptions {
         pool_orientations: a.pool,
         per_ball: a.per_ball,
@@ -90,11 +105,14 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     o.detmax.seed = a.seed;
     o.detmax.starts = a.starts;
     let mut bars = crate::progress::Stages::new(crate::progress::hidden(json));
-    let p = plan(
+    let objective = trical_core::plan::Objective::parse(&a.objective)?;
+    let p = plan_with_objective(
         &model,
         &artifact,
         cell.collision()?,
         &o,
+        objective,
+        validation.as_deref(),
         &mut |stage, done, total| bars.update(stage, done, total),
     )?;
     bars.finish();

@@ -92,3 +92,76 @@ fn an_impossible_quota_is_a_clear_error() {
     assert_eq!(code, 1);
     assert!(err.contains("candidate poses for a quota of 20"), "{err}");
 }
+
+/// `--objective accuracy`: the plan records the objective before and after the exchange
+/// (lower after), it needs `--validation`, and an unknown objective is refused by name.
+#[test]
+fn plan_for_accuracy_records_its_objective_and_needs_validation_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let (robot, art, cell) = (
+        data("robots/kr6-r700-sixx.toml"),
+        data("artifacts/thesis-4ball.toml"),
+        data("cells/thesis-cell.toml"),
+    );
+    let validation = dir.path().join("validation.csv");
+    let (code, _, err) = trical(&[
+        "plan",
+        "validation",
+        "--robot",
+        robot.to_str().unwrap(),
+        "--cell",
+        cell.to_str().unwrap(),
+        "--count",
+        "60",
+        "--out",
+        validation.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let out = dir.path().join("plan.json");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "plan",
+            "--robot",
+            robot.to_str().unwrap(),
+            "--artifact",
+            art.to_str().unwrap(),
+            "--cell",
+            cell.to_str().unwrap(),
+            "--pool",
+            "1500",
+            "--per-ball",
+            "8",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        trical(&args)
+    };
+    let (code, _, err) = run(&["--objective", "accuracy"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("validation poses"), "{err}");
+    let (code, _, err) = run(&["--objective", "best"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("\"best\" is not o1 or accuracy"), "{err}");
+    let (code, _, err) = run(&[
+        "--objective",
+        "accuracy",
+        "--validation",
+        validation.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let a = &plan["accuracy"];
+    assert!(
+        a["variance"].as_f64().unwrap() < a["o1_variance"].as_f64().unwrap(),
+        "{a}"
+    );
+    assert_eq!(plan["poses"].as_array().unwrap().len(), 32);
+    // An O1 plan carries no such record.
+    let (code, _, err) = run(&[]);
+    assert_eq!(code, 0, "{err}");
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(plan.get("accuracy").is_none());
+}

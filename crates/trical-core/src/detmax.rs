@@ -102,20 +102,7 @@ impl State {
 
     /// A ± BᵀB.
     fn update(&mut self, b: &[f64], sign: f64) {
-        let m = self.m;
-        for r in 0..3 {
-            let row = &b[r * m..(r + 1) * m];
-            for i in 0..m {
-                let bi = row[i] * sign;
-                if bi == 0.0 {
-                    continue;
-                }
-                let ai = &mut self.a[i * m..(i + 1) * m];
-                for j in 0..m {
-                    ai[j] += bi * row[j];
-                }
-            }
-        }
+        add_outer(&mut self.a, self.m, b, sign);
     }
 
     /// Cholesky of A into L (row-major lower); false if A is not positive definite.
@@ -185,6 +172,24 @@ impl State {
             det.ln()
         } else {
             f64::NEG_INFINITY
+        }
+    }
+}
+
+/// `a` (m×m, either storage order: the result is symmetric) ± BᵀB for a 3×m row-major
+/// block `b`: the information of one pose added or taken away.
+pub(crate) fn add_outer(a: &mut [f64], m: usize, b: &[f64], sign: f64) {
+    for r in 0..3 {
+        let row = &b[r * m..(r + 1) * m];
+        for i in 0..m {
+            let bi = row[i] * sign;
+            if bi == 0.0 {
+                continue;
+            }
+            let ai = &mut a[i * m..(i + 1) * m];
+            for j in 0..m {
+                ai[j] += bi * row[j];
+            }
         }
     }
 }

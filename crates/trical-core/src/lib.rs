@@ -3,6 +3,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 #![cfg_attr(not(test), warn(clippy::too_many_lines))]
 
+pub mod accuracy;
 pub mod approach;
 pub mod artifact;
 pub mod cell_layout;

@@ -111,6 +111,10 @@ pub struct Plan {
     pub poses: Vec<(u32, Candidate)>,
     /// Estimated travel time between consecutive poses at full axis speed, s.
     pub travel_s: f64,
+    /// With the accuracy objective ([`plan_for_accuracy`]): the mean predicted position
+    /// variance over the validation poses per unit σ² (trace(W M⁻¹), mm² per mm²) of the
+    /// O1 selection and of the plan, and the exchanges between them.
+    pub accuracy: Option<(f64, f64, usize)>,
 }
 
 /// The rotation with TCP-frame diagonal (1,1,1)/√3 along world `a`, spun by `spin` about it.
@@ -308,19 +312,44 @@ pub fn pool_blocks(
     params: &[ParamId],
     groups: usize,
 ) -> Pool {
+    pool_blocks_scaled(model, cands, params, groups).0
+}
+
+/// The TCP point Jacobians (3×m, row-major, one block per pose) of `model` at joints
+/// `qs` for `params`, column k divided by `scale[k]`: validation poses in a pool's
+/// scaling ([`pool_blocks_scaled`]).
+pub fn scaled_blocks(
+    model: &RobotModel,
+    qs: &[Joints],
+    params: &[ParamId],
+    scale: &[f64],
+) -> Vec<f64> {
     let chain = Chain::new(model);
     let m = params.len();
     let mut jw = JacobianWorkspace::new();
     let mut cols = vec![[0.0; 3]; m];
-    let mut blocks = vec![0.0; 3 * m * cands.len()];
-    for (i, c) in cands.iter().enumerate() {
-        chain.point_jacobian(&c.probe, &Vector3::zeros(), params, &mut jw, &mut cols);
+    let mut out = vec![0.0; 3 * m * qs.len()];
+    for (i, q) in qs.iter().enumerate() {
+        chain.point_jacobian(q, &Vector3::zeros(), params, &mut jw, &mut cols);
         for r in 0..3 {
             for k in 0..m {
-                blocks[3 * m * i + r * m + k] = cols[k][r];
+                out[3 * m * i + r * m + k] = cols[k][r] / scale[k];
             }
         }
     }
+    out
+}
+
+/// [`pool_blocks`] and the column scale it divided by.
+pub fn pool_blocks_scaled(
+    model: &RobotModel,
+    cands: &[Candidate],
+    params: &[ParamId],
+    groups: usize,
+) -> (Pool, Vec<f64>) {
+    let m = params.len();
+    let probes: Vec<Joints> = cands.iter().map(|c| c.probe).collect();
+    let mut blocks = scaled_blocks(model, &probes, params, &vec![1.0; m]);
     // Column RMS over the pool (per pose).
     let n = cands.len().max(1) as f64;
     let mut scale = vec![0.0; m];
@@ -344,11 +373,12 @@ pub fn pool_blocks(
             }
         }
     }
-    Pool {
+    let pool = Pool {
         m,
         group: cands.iter().map(|c| c.ball_index.min(groups)).collect(),
         blocks,
-    }
+    };
+    (pool, scale)
 }
 
 /// Observability of pool poses `sel` (SVD of the stacked scaled blocks).
@@ -430,17 +460,110 @@ pub fn plan(
     o: &PlanOptions,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Plan> {
+    plan_for(model, artifact, cell, o, None, progress)
+}
+
+/// What a plan optimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Objective {
+    /// O1 (D-optimality, the thesis'): DETMAX on the determinant of the information.
+    #[default]
+    O1,
+    /// After O1, the mean predicted position variance over validation poses
+    /// ([`plan_for_accuracy`]).
+    Accuracy,
+}
+
+impl Objective {
+    /// `o1` or `accuracy` (as the CLI and Python name it); anything else is refused.
+    pub fn parse(name: &str) -> Result<Objective> {
+        match name.trim() {
+            "o1" | "O1" => Ok(Objective::O1),
+            "accuracy" => Ok(Objective::Accuracy),
+            other => Err(CoreError::InvalidOption {
+                name: "objective".into(),
+                reason: format!("{other:?} is not o1 or accuracy"),
+            }),
+        }
+    }
+}
+
+/// Plan with `objective`: [`plan`] for O1 (the validation poses are not used), else
+/// [`plan_for_accuracy`] over `validation` (required).
+pub fn plan_with_objective(
+    model: &RobotModel,
+    artifact: &Artifact,
+    cell: &CollisionModel,
+    o: &PlanOptions,
+    objective: Objective,
+    validation: Option<&[Joints]>,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Plan> {
+    match objective {
+        Objective::O1 => plan(model, artifact, cell, o, progress),
+        Objective::Accuracy => plan_for_accuracy(
+            model,
+            artifact,
+            cell,
+            o,
+            validation.unwrap_or(&[]),
+            progress,
+        ),
+    }
+}
+
+/// Plan for accuracy where the user works: [`plan`]'s O1 selection, then exchanged to
+/// minimise the mean predicted position variance over the validation joints
+/// `validation` (rad; `crate::accuracy`). The plan stays full rank: the exchange starts
+/// from the O1 selection and never lets the information matrix lose rank.
+pub fn plan_for_accuracy(
+    model: &RobotModel,
+    artifact: &Artifact,
+    cell: &CollisionModel,
+    o: &PlanOptions,
+    validation: &[Joints],
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Plan> {
+    if validation.is_empty() {
+        return Err(CoreError::InvalidOption {
+            name: "objective".into(),
+            reason: "the accuracy objective needs the validation poses it plans for".into(),
+        });
+    }
+    plan_for(model, artifact, cell, o, Some(validation), progress)
+}
+
+fn plan_for(
+    model: &RobotModel,
+    artifact: &Artifact,
+    cell: &CollisionModel,
+    o: &PlanOptions,
+    validation: Option<&[Joints]>,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Plan> {
     check_counts(&[("per_ball", o.per_ball)])?;
     let (cands, rejected) =
         generate_pool(model, artifact, cell, o, &mut |d, t| progress("pool", d, t))?;
     let params = model.identified_parameters();
     let balls = artifact.placed_balls();
     let groups = balls.len();
-    let pool = pool_blocks(model, &cands, &params, groups);
+    let (pool, scale) = pool_blocks_scaled(model, &cands, &params, groups);
     let quota = vec![o.per_ball; groups];
-    let sel = detmax::detmax(&pool, &quota, &o.detmax, &mut |d, t| {
+    let mut sel = detmax::detmax(&pool, &quota, &o.detmax, &mut |d, t| {
         progress("detmax", d, t)
     })?;
+    let accuracy = match validation {
+        Some(qs) => {
+            let w = crate::accuracy::variance_weights(
+                &scaled_blocks(model, qs, &params, &scale),
+                params.len(),
+            )?;
+            let a = crate::accuracy::improve(&pool, &sel.poses, &w, o.detmax.max_exchanges)?;
+            sel.poses = a.poses;
+            Some((a.start_variance, a.variance, a.exchanges))
+        }
+        None => None,
+    };
     let observability = observability_of(&pool, &sel.poses)?;
     let speed: [f64; 6] = std::array::from_fn(|k| {
         model.joints[k]
@@ -474,6 +597,7 @@ pub fn plan(
         observability,
         poses,
         travel_s,
+        accuracy,
     })
 }
 

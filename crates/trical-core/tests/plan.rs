@@ -3,10 +3,9 @@
 mod common;
 
 use nalgebra::Vector3;
-use rand::Rng;
 use rand::seq::SliceRandom;
 use trical_core::collision::CollisionModel;
-use trical_core::detmax::{self, DetmaxOptions, Pool};
+use trical_core::detmax::{self, DetmaxOptions};
 use trical_core::observation::{ball_observations, point_observations};
 use trical_core::plan::{self, PlanOptions};
 use trical_core::sim::{self, ErrorMagnitudes, Noise};
@@ -25,20 +24,9 @@ fn artifact() -> Artifact {
     .unwrap()
 }
 
-fn random_pool(n: usize, m: usize, groups: usize, seed: u64) -> Pool {
-    let mut rng = common::rng(seed);
-    Pool {
-        m,
-        group: (0..n).map(|i| i % groups).collect(),
-        blocks: (0..3 * m * n)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect(),
-    }
-}
-
 #[test]
 fn determinant_lemma_scores_equal_full_recomputation() {
-    let pool = random_pool(300, 12, 3, 1);
+    let pool = common::random_pool(300, 12, 3, 1);
     let sel: Vec<usize> = (0..30).collect();
     let base = detmax::log_det_of(&pool, &sel);
     let scores = detmax::add_scores(&pool, &sel).unwrap();
@@ -56,7 +44,7 @@ fn determinant_lemma_scores_equal_full_recomputation() {
 
 #[test]
 fn detmax_never_lowers_det_and_beats_the_best_of_100_random_selections() {
-    let pool = random_pool(600, 15, 3, 2);
+    let pool = common::random_pool(600, 15, 3, 2);
     let quota = [10, 10, 10];
     let mut rng = common::rng(3);
     let mut best_random = f64::NEG_INFINITY;

@@ -36,6 +36,19 @@ impl From<Rejections> for Rejected {
     }
 }
 
+/// What the accuracy objective did: the mean predicted position variance over the
+/// validation poses per unit σ² of a reading (trace(W M⁻¹), `trical_core::accuracy`) of
+/// the O1 selection it started from and of the plan, and the exchanges between them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AccuracyRecord {
+    /// Of the O1 selection.
+    pub o1_variance: f64,
+    /// Of the plan.
+    pub variance: f64,
+    /// Exchanges made.
+    pub exchanges: usize,
+}
+
 /// One planned pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlannedPose {
@@ -67,6 +80,10 @@ pub struct PlanFile {
     /// Estimated travel time through the poses at full speed, s.
     #[serde(default)]
     pub travel_s: f64,
+    /// The accuracy objective's record (`trical plan --objective accuracy`), absent for
+    /// an O1 plan.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<AccuracyRecord>,
     /// The poses, in execution order.
     pub poses: Vec<PlannedPose>,
 }
@@ -80,6 +97,13 @@ impl PlanFile {
             rejected: p.rejected.into(),
             observability: Some(p.observability),
             travel_s: p.travel_s,
+            accuracy: p
+                .accuracy
+                .map(|(o1_variance, variance, exchanges)| AccuracyRecord {
+                    o1_variance,
+                    variance,
+                    exchanges,
+                }),
             poses: p
                 .poses
                 .iter()

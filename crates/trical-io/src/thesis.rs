@@ -23,7 +23,7 @@ use std::sync::atomic::AtomicBool;
 
 use trical_core::collision::CollisionModel;
 use trical_core::detmax::DetmaxOptions;
-use trical_core::plan::{Plan, PlanOptions, plan};
+use trical_core::plan::{Plan, PlanOptions, plan, plan_for_accuracy};
 use trical_core::plan_tracker::{ValidationOptions, tracker_plan, validation_poses};
 use trical_core::predict::Prediction;
 use trical_core::sim::equivalent::EquivalentNoise;
@@ -86,7 +86,14 @@ pub struct Levers {
     /// below this bound, mm (the measurement equation uses the residual; BENCHMARKS.md,
     /// "Full centring vs accept-residual"). None: the thesis' full centring to 3 µm.
     pub accept_below_mm: Option<f64>,
+    /// Plan for accuracy (`trical_core::accuracy`): after O1, exchange the poses to
+    /// minimise the mean predicted variance over validation-like poses — another draw of
+    /// the validation pool (seed `seed ^ ACCURACY_POOL_SEED`), never the poses scored.
+    pub plan_accuracy: bool,
 }
+
+/// Mixed into the seed of the validation-like poses the accuracy objective plans for.
+pub const ACCURACY_POOL_SEED: u64 = 0xACC0_0ACC;
 
 /// The accept-residual bound of trical's protocol, mm: the coarser of the two measured
 /// in BENCHMARKS.md (half the centring moves of full centring, no loss of accuracy).
@@ -98,6 +105,7 @@ impl Levers {
         plan_harmonics: true,
         identify_harmonics: true,
         accept_below_mm: Some(TRICAL_ACCEPT_BELOW_MM),
+        plan_accuracy: false,
     };
 
     /// The protocol's name: `thesis` (no lever), `trical` (every lever), else the levers
@@ -118,6 +126,9 @@ impl Levers {
         }
         if self.accept_below_mm.is_some() {
             on.push("accept");
+        }
+        if self.plan_accuracy {
+            on.push("accuracy");
         }
         on.join("+")
     }
@@ -502,13 +513,31 @@ pub fn plan_and_predict(
     };
     po.detmax.seed = o.seed;
     let nominal = Levers::with_harmonics(&cell.nominal, o.levers.plan_harmonics);
-    let p = plan(
-        &nominal,
-        &cell.artifact,
-        &cell.collision,
-        &po,
-        &mut |_, _, _| {},
-    )
+    let p = if o.levers.plan_accuracy {
+        let like = validation_pool(
+            cell,
+            &ThesisOptions {
+                seed: o.seed ^ ACCURACY_POOL_SEED,
+                ..*o
+            },
+        )?;
+        plan_for_accuracy(
+            &nominal,
+            &cell.artifact,
+            &cell.collision,
+            &po,
+            &like,
+            &mut |_, _, _| {},
+        )
+    } else {
+        plan(
+            &nominal,
+            &cell.artifact,
+            &cell.collision,
+            &po,
+            &mut |_, _, _| {},
+        )
+    }
     .map_err(core("plan"))?;
     // Linearised at the truth's calibration model: the simulation knows it (a user's
     // `trical plan` linearises at the nominal model).

@@ -312,6 +312,7 @@ fn plan_corpus() -> Vec<Vec<u8>> {
             O5: 1.25e-4,
         }),
         travel_s: 12.7,
+        accuracy: None,
         poses: vec![pose(1, 10.0), pose(2, -20.5), pose(4, 33.25)],
     };
     let compact = serde_json::to_string(&plan).unwrap();

@@ -9,12 +9,10 @@ mod common;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use common::{check_rows, data};
+use common::{check_rows, data, small_plan_on};
 use trical_core::cell_layout::turned_placements;
-use trical_core::plan::{PlanOptions, plan};
 use trical_core::{Artifact, RobotModel};
 use trical_io::campaign::{self, CampaignError, CampaignInputs, CampaignSettings};
-use trical_io::cell::Cell;
 use trical_io::plan_file::PlanFile;
 use trical_io::simcell::SimCell;
 
@@ -22,26 +20,10 @@ use trical_io::simcell::SimCell;
 /// of 2 poses per ball over all three.
 fn placed_plan() -> (RobotModel, RobotModel, Artifact, PlanFile) {
     let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
-    let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
     let mut art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap();
     art.placements = turned_placements(&nominal.base.frame(), 2, 40.0).unwrap();
     art.validate().unwrap();
-    let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
-    let o = PlanOptions {
-        pool_orientations: 1200,
-        per_ball: 2,
-        ..PlanOptions::default()
-    };
-    let p = plan(
-        &nominal,
-        &art,
-        cell.collision().unwrap(),
-        &o,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
-    let file = PlanFile::new(&nominal.name, &p);
-    (nominal, truth, art, file)
+    small_plan_on(art, 2, 1200)
 }
 
 async fn session(

@@ -8,7 +8,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use trical_core::plan::{PlanOptions, plan};
+use trical_core::plan::{PlanOptions, plan_with_objective};
 use trical_io::plan_file::PlanFile;
 
 use crate::artifact::Artifact;
@@ -332,11 +332,13 @@ impl Plan {
 /// that are inside the joint limits, away from singularities, collision-free (probe and
 /// approach pose) and clear of the ball's stem; DETMAX on O1 over the model's
 /// `[identify]` parameters (`starts` starts, `seed`); an execution order with short travel.
-/// Approach poses are backed off `clearance_mm` along the approach axis. Runs without
-/// the GIL.
+/// Approach poses are backed off `clearance_mm` along the approach axis.
+/// `objective="accuracy"` then exchanges the poses to minimise the mean predicted
+/// position variance over `validation_q_deg` ((N, 6), degrees; required with it). Runs
+/// without the GIL.
 #[pyfunction(name = "plan")]
 #[pyo3(signature = (robot, artifact, cell, *, per_ball=20, pool=4000, seed=0, starts=4,
-    clearance_mm=30.0, harmonics=false))]
+    clearance_mm=30.0, harmonics=false, objective="o1", validation_q_deg=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan_py(
     py: Python<'_>,
@@ -349,7 +351,14 @@ pub fn plan_py(
     #[pyo3(from_py_with = crate::convert::whole_usize)] starts: usize,
     clearance_mm: f64,
     harmonics: bool,
+    objective: &str,
+    validation_q_deg: Option<crate::robot::ArrayIn<'_>>,
 ) -> PyResult<Plan> {
+    let objective =
+        trical_core::plan::Objective::parse(objective).map_err(crate::errors::arg_err)?;
+    let validation = validation_q_deg
+        .map(|v| crate::convert::joint_rows_from_deg(&v.as_array(), "validation_q_deg"))
+        .transpose()?;
     let collision = cell_file_of(cell)?
         .collision()
         .map_err(crate::simcell::cell_err)?
@@ -378,8 +387,16 @@ pub fn plan_py(
     let model = planned.as_ref().unwrap_or(model);
     let file = py
         .detach(|| {
-            plan(model, art, &collision, &opts, &mut |_, _, _| {})
-                .map(|p| PlanFile::new(&model.name, &p))
+            plan_with_objective(
+                model,
+                art,
+                &collision,
+                &opts,
+                objective,
+                validation.as_deref(),
+                &mut |_, _, _| {},
+            )
+            .map(|p| PlanFile::new(&model.name, &p))
         })
         .map_err(crate::errors::arg_err)?;
     Ok(Plan { file })

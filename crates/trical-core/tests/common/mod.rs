@@ -62,3 +62,14 @@ pub fn fd_point_column(
     mm.set_param(p, v - h).unwrap();
     (point(&mp, q, r) - point(&mm, q, r)) / (2.0 * h * unit.to_internal())
 }
+
+/// A pool of `n` random 3×m blocks in `groups` groups (pose i in group i mod groups), for
+/// DETMAX and accuracy-objective checks.
+pub fn random_pool(n: usize, m: usize, groups: usize, seed: u64) -> trical_core::detmax::Pool {
+    let mut r = rng(seed);
+    trical_core::detmax::Pool {
+        m,
+        group: (0..n).map(|i| i % groups).collect(),
+        blocks: (0..3 * m * n).map(|_| r.random_range(-1.0..1.0)).collect(),
+    }
+}

@@ -20,12 +20,22 @@ pub fn data(rel: &str) -> PathBuf {
 /// The nominal and true (thesis) models, the artifact, and a plan of `per_ball` poses per
 /// ball on the thesis cell.
 pub fn small_plan(per_ball: usize) -> (RobotModel, RobotModel, Artifact, PlanFile) {
+    let art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap();
+    small_plan_on(art, per_ball, 1500)
+}
+
+/// [`small_plan`] on the artifact `art` (e.g. with placements), from a pool of `pool`
+/// orientations.
+pub fn small_plan_on(
+    art: Artifact,
+    per_ball: usize,
+    pool: usize,
+) -> (RobotModel, RobotModel, Artifact, PlanFile) {
     let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
     let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
-    let art = trical_io::read_artifact(&data("artifacts/thesis-4ball.toml")).unwrap();
     let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
     let o = PlanOptions {
-        pool_orientations: 1500,
+        pool_orientations: pool,
         per_ball,
         ..PlanOptions::default()
     };
