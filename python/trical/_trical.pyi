@@ -879,6 +879,12 @@ class Plan:
     def travel_s(self) -> float:
         """Estimated travel time through the probe poses in order at full axis speed, s."""
 
+    @property
+    def cell_time_s(self) -> float | None:
+        """The estimated time the campaign keeps the cell busy, s (robot motions,
+        settling, centring, the operator's placement trips), or None for a plan read
+        from a file that has none."""
+
     def __len__(self) -> int:
         """The number of poses N."""
 

@@ -345,6 +345,9 @@ def test_plan_for_accuracy_keeps_each_balls_count_and_records_its_objective(
     record = json.loads(acc.to_json())["accuracy"]
     assert record["variance"] < record["o1_variance"] and record["exchanges"] > 0
     assert "accuracy" not in json.loads(o1.to_json())
+    # The estimated cell time: at least the 0.3 s settles of three PTPs per pose.
+    assert o1.cell_time_s > len(o1) * 3 * 0.3
+    assert json.loads(o1.to_json())["cell_time_s"] == o1.cell_time_s
     with pytest.raises(ValueError, match="validation poses"):
         trical.plan(nominal, artifact, cell, per_ball=8, pool=POOL, objective="accuracy")
     with pytest.raises(ValueError, match='"best" is not o1 or accuracy'):

@@ -36,7 +36,7 @@ pub struct NewArgs {
     #[arg(long, default_value_t = LayoutOptions::default().payload_kg, value_name = "KG")]
     payload_kg: f64,
     /// More placements of the artifact, turned about the robot's axis 1 (written into
-    /// OUT/artifact.toml as [[placements]]; measured one per session).
+    /// OUT/artifact.toml as `[[placements]]`; measured one per session).
     #[arg(long, default_value_t = 0, value_name = "N")]
     placements: usize,
     /// The largest turn of those placements, degrees.

@@ -116,7 +116,11 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
         &mut |stage, done, total| bars.update(stage, done, total),
     )?;
     bars.finish();
-    let file = PlanFile::new(&model.name, &p);
+    let file = PlanFile::new(&model.name, &p).with_cell_time(
+        &model,
+        &artifact,
+        &cell.campaign_settings(None),
+    );
     // A plan with a non-finite number (a `null` in plan.json) is refused before writing.
     crate::output::finite_json(&file)?;
     file.write(&a.out)?;
@@ -171,8 +175,9 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     }
     writeln!(
         out,
-        "travel at full speed {:.1} s; plan written to {}",
+        "travel at full speed {:.1} s; estimated cell time {:.0} s; plan written to {}",
         file.travel_s,
+        file.cell_time_s.unwrap_or(f64::NAN),
         a.out.display()
     )?;
     write!(out, "{}", crate::prediction::text(&pp.prediction, &pool))?;

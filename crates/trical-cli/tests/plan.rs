@@ -158,6 +158,11 @@ fn plan_for_accuracy_records_its_objective_and_needs_validation_poses() {
         "{a}"
     );
     assert_eq!(plan["poses"].as_array().unwrap().len(), 32);
+    // The estimated cell time: at least the settles of three PTPs per pose.
+    assert!(
+        plan["cell_time_s"].as_f64().unwrap() > 32.0 * 3.0 * 0.3,
+        "{plan}"
+    );
     // An O1 plan carries no such record.
     let (code, _, err) = run(&[]);
     assert_eq!(code, 0, "{err}");

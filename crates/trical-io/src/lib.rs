@@ -16,6 +16,7 @@ pub mod campaign_identity;
 pub mod campaign_lock;
 pub mod cell;
 pub mod cell_new;
+pub mod cell_time;
 pub mod centering;
 pub mod csv_table;
 pub mod devices;

@@ -84,6 +84,10 @@ pub struct PlanFile {
     /// an O1 plan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<AccuracyRecord>,
+    /// The estimated time the campaign keeps the cell busy, s
+    /// ([`crate::cell_time::estimated_cell_time_s`]; absent: not estimated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell_time_s: Option<f64>,
     /// The poses, in execution order.
     pub poses: Vec<PlannedPose>,
 }
@@ -97,6 +101,7 @@ impl PlanFile {
             rejected: p.rejected.into(),
             observability: Some(p.observability),
             travel_s: p.travel_s,
+            cell_time_s: None,
             accuracy: p
                 .accuracy
                 .map(|(o1_variance, variance, exchanges)| AccuracyRecord {
@@ -114,6 +119,20 @@ impl PlanFile {
                 })
                 .collect(),
         }
+    }
+
+    /// This plan with its estimated cell time for `model` on `artifact` with `settings`
+    /// (the cell's velocities and centring).
+    pub fn with_cell_time(
+        mut self,
+        model: &trical_core::RobotModel,
+        artifact: &trical_core::Artifact,
+        settings: &crate::campaign::CampaignSettings,
+    ) -> PlanFile {
+        self.cell_time_s = Some(crate::cell_time::estimated_cell_time_s(
+            &self, model, artifact, settings,
+        ));
+        self
     }
 
     /// Pretty JSON.

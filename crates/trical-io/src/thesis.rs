@@ -172,10 +172,7 @@ pub struct ThesisOptions {
     pub placement_span_deg: f64,
 }
 
-/// The operator's time to move the artifact to its next placement, s: unclamp, lift
-/// onto the next dowel holes, clamp, step clear (an estimate; the thesis moved it once,
-/// to remove it for validation, and gives no time).
-pub const PLACEMENT_MOVE_S: f64 = 120.0;
+pub use crate::cell_time::PLACEMENT_MOVE_S;
 
 impl Default for ThesisOptions {
     fn default() -> Self {

@@ -313,6 +313,7 @@ fn plan_corpus() -> Vec<Vec<u8>> {
         }),
         travel_s: 12.7,
         accuracy: None,
+        cell_time_s: None,
         poses: vec![pose(1, 10.0), pose(2, -20.5), pose(4, 33.25)],
     };
     let compact = serde_json::to_string(&plan).unwrap();

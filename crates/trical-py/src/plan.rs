@@ -310,6 +310,14 @@ impl Plan {
         self.file.travel_s
     }
 
+    /// The estimated time the campaign keeps the cell busy, s (robot motions, settling,
+    /// centring, the operator's placement trips; docs/formats.md), or None for a plan
+    /// read from a file that has none.
+    #[getter]
+    fn cell_time_s(&self) -> Option<f64> {
+        self.file.cell_time_s
+    }
+
     fn __len__(&self) -> usize {
         self.file.poses.len()
     }
@@ -359,10 +367,12 @@ pub fn plan_py(
     let validation = validation_q_deg
         .map(|v| crate::convert::joint_rows_from_deg(&v.as_array(), "validation_q_deg"))
         .transpose()?;
-    let collision = cell_file_of(cell)?
+    let cell_file = cell_file_of(cell)?;
+    let collision = cell_file
         .collision()
         .map_err(crate::simcell::cell_err)?
         .clone();
+    let settings = cell_file.campaign_settings(None);
     for (what, v) in [("per_ball", per_ball), ("pool", pool), ("starts", starts)] {
         if v == 0 {
             return Err(PyValueError::new_err(format!("{what}: must be at least 1")));
@@ -396,7 +406,7 @@ pub fn plan_py(
                 validation.as_deref(),
                 &mut |_, _, _| {},
             )
-            .map(|p| PlanFile::new(&model.name, &p))
+            .map(|p| PlanFile::new(&model.name, &p).with_cell_time(model, art, &settings))
         })
         .map_err(crate::errors::arg_err)?;
     Ok(Plan { file })

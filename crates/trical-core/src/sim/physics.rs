@@ -175,12 +175,7 @@ impl CellPhysics {
         true_robot.set_unmodelled(&opts.unmodelled);
         CellPhysics {
             truth: true_robot,
-            speeds_deg_s: std::array::from_fn(|k| {
-                truth.joints[k]
-                    .max_speed_deg_s
-                    .filter(|s| s.is_finite() && *s > 0.0)
-                    .unwrap_or(DEFAULT_SPEED_DEG_S)
-            }),
+            speeds_deg_s: axis_speeds_deg_s(truth),
             // Every placement's balls at once: the campaign visits one placement at a
             // time and the probe touches the nearest ball.
             balls: artifact
@@ -319,10 +314,12 @@ impl CellPhysics {
     /// How long a motion from `from` to `to` (degrees) takes at `vel_percent`, s: the
     /// slowest axis at its top speed, scaled by 100/velocity (1..=100 %).
     pub fn motion_time(&self, from: &[f64; 6], to: &[f64; 6], vel_percent: u8) -> f64 {
-        let t = (0..6)
-            .map(|k| (to[k] - from[k]).abs() / self.speeds_deg_s[k])
-            .fold(0.0, f64::max);
-        t * 100.0 / f64::from(vel_percent.clamp(1, 100))
+        motion_time(&self.speeds_deg_s, from, to, vel_percent)
+    }
+
+    /// The settle time after each motion, s.
+    pub fn settle_s(&self) -> f64 {
+        self.opts.settle_s
     }
 
     /// What the encoders report (`$AXIS_ACT`), degrees.
@@ -406,6 +403,33 @@ impl CellPhysics {
         self.opts.unmodelled = unmodelled;
         self.truth.set_unmodelled(&unmodelled);
     }
+}
+
+/// The axis speeds of `model`, deg/s: its `max_speed_deg_s`, else
+/// [`DEFAULT_SPEED_DEG_S`].
+pub fn axis_speeds_deg_s(model: &RobotModel) -> [f64; 6] {
+    std::array::from_fn(|k| {
+        model.joints[k]
+            .max_speed_deg_s
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .unwrap_or(DEFAULT_SPEED_DEG_S)
+    })
+}
+
+/// The simulated cell's time for a motion from `from` to `to` (degrees) at
+/// `vel_percent` with axis speeds `speeds_deg_s`, s (without the settle): the slowest
+/// axis at its top speed, scaled by 100/velocity (1..=100 %). What
+/// [`CellPhysics::motion_time`] runs and a plan's cell-time estimate uses.
+pub fn motion_time(
+    speeds_deg_s: &[f64; 6],
+    from: &[f64; 6],
+    to: &[f64; 6],
+    vel_percent: u8,
+) -> f64 {
+    let t = (0..6)
+        .map(|k| (to[k] - from[k]).abs() / speeds_deg_s[k])
+        .fold(0.0, f64::max);
+    t * 100.0 / f64::from(vel_percent.clamp(1, 100))
 }
 
 /// Where the balls of `artifact` really are in a simulated cell (seed `seed`): each
