@@ -6,10 +6,7 @@
 
 mod common;
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-
-use common::{check_rows, small_plan};
+use common::{check_rows, run_on_sim, small_plan};
 use trical_io::campaign::{self, CampaignError, CampaignInputs, CampaignSettings};
 use trical_io::simcell::SimCell;
 
@@ -29,18 +26,8 @@ async fn run(
         ..CampaignSettings::default()
     };
     settings.centering.contact_moves = contact_moves;
-    let (mut r, mut p) = (cell.clone(), cell.clone());
-    let s = campaign::run(
-        &mut r,
-        &mut p,
-        &CampaignInputs::new(&plan, &nominal, &art),
-        dir.path(),
-        &settings,
-        false,
-        Arc::new(AtomicBool::new(false)),
-        &mut |_| {},
-    )
-    .await;
+    let inputs = CampaignInputs::new(&plan, &nominal, &art);
+    let s = run_on_sim(&cell, &inputs, dir.path(), &settings, false).await;
     if s.is_ok() {
         check_rows(dir.path(), &plan, &truth, &art, 0.01);
     }

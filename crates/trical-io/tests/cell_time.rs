@@ -4,12 +4,9 @@
 
 mod common;
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-
-use common::{data, small_plan, small_plan_on};
+use common::{data, run_on_sim, small_plan, small_plan_on};
 use trical_core::cell_layout::turned_placements;
-use trical_io::campaign::{self, CampaignInputs, CampaignSettings};
+use trical_io::campaign::{CampaignInputs, CampaignSettings};
 use trical_io::cell_time::{PLACEMENT_MOVE_S, estimated_cell_time_s};
 use trical_io::simcell::SimCell;
 
@@ -23,19 +20,10 @@ async fn the_estimate_is_within_a_fifth_of_the_simulated_campaigns_clock() {
         let home = plan.poses[0].approach_deg.map(f64::to_radians);
         let cell = SimCell::new(&truth, &art, home, 7);
         let dir = tempfile::tempdir().unwrap();
-        let (mut r, mut p) = (cell.clone(), cell.clone());
-        campaign::run(
-            &mut r,
-            &mut p,
-            &CampaignInputs::new(&plan, &nominal, &art),
-            dir.path(),
-            &settings,
-            false,
-            Arc::new(AtomicBool::new(false)),
-            &mut |_| {},
-        )
-        .await
-        .unwrap();
+        let inputs = CampaignInputs::new(&plan, &nominal, &art);
+        run_on_sim(&cell, &inputs, dir.path(), &settings, false)
+            .await
+            .unwrap();
         let simulated = cell.motion_seconds();
         assert!(
             (estimate - simulated).abs() < 0.2 * simulated,

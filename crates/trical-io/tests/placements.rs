@@ -6,10 +6,7 @@
 
 mod common;
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-
-use common::{check_rows, data, small_plan_on};
+use common::{check_rows, data, run_on_sim, small_plan_on};
 use trical_core::cell_layout::turned_placements;
 use trical_core::{Artifact, RobotModel};
 use trical_io::campaign::{self, CampaignError, CampaignInputs, CampaignSettings};
@@ -37,18 +34,7 @@ async fn session(
         placement,
         ..CampaignSettings::default()
     };
-    let (mut r, mut p) = (cell.clone(), cell.clone());
-    campaign::run(
-        &mut r,
-        &mut p,
-        inputs,
-        dir,
-        &settings,
-        resume,
-        Arc::new(AtomicBool::new(false)),
-        &mut |_| {},
-    )
-    .await
+    run_on_sim(cell, inputs, dir, &settings, resume).await
 }
 
 #[tokio::test]

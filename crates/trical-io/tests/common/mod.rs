@@ -79,3 +79,26 @@ pub fn check_rows(dir: &Path, plan: &PlanFile, truth: &RobotModel, art: &Artifac
         assert!(err < 0.01, "pose {i}: {err} mm");
     }
 }
+
+/// One campaign session of `inputs` on the in-process simulated cell `cell` into `dir`,
+/// never stopped by the user.
+pub async fn run_on_sim(
+    cell: &trical_io::simcell::SimCell,
+    inputs: &trical_io::campaign::CampaignInputs<'_>,
+    dir: &Path,
+    settings: &trical_io::campaign::CampaignSettings,
+    resume: bool,
+) -> Result<trical_io::campaign::Summary, trical_io::campaign::CampaignError> {
+    let (mut r, mut p) = (cell.clone(), cell.clone());
+    trical_io::campaign::run(
+        &mut r,
+        &mut p,
+        inputs,
+        dir,
+        settings,
+        resume,
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+        &mut |_| {},
+    )
+    .await
+}
