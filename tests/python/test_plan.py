@@ -229,7 +229,10 @@ def test_bad_plan_arguments(
 
 def test_to_json_is_the_plan_file_format(plan: trical.Plan) -> None:
     d = json.loads(plan.to_json())
-    assert set(d) == {"robot", "pool_size", "rejected", "observability", "travel_s", "poses"}
+    assert set(d) == {
+        "robot", "pool_size", "rejected", "observability", "travel_s", "cell_time_s", "poses"
+    }
+    assert d["cell_time_s"] == plan.cell_time_s
     assert d["robot"] == plan.robot and d["pool_size"] == plan.pool_size
     assert set(d["rejected"]) >= {"joint_limits", "collision", "singular", "contact"}
     assert d["rejected"] == plan.rejected
