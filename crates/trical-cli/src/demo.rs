@@ -245,14 +245,13 @@ fn robot_inputs(a: &DemoArgs, path: &std::path::Path) -> anyhow::Result<Inputs> 
 }
 
 /// `artifact` with `--placements` turned about axis 1 of `robot`.
-fn placed(a: &DemoArgs, mut artifact: Artifact, robot: &RobotModel) -> anyhow::Result<Artifact> {
-    artifact.placements = trical_core::cell_layout::turned_placements(
+fn placed(a: &DemoArgs, artifact: Artifact, robot: &RobotModel) -> anyhow::Result<Artifact> {
+    Ok(trical_core::cell_layout::with_turned_placements(
+        &artifact,
         &robot.base.frame(),
         a.placements,
         a.placement_span_deg,
-    )?;
-    artifact.validate()?;
-    Ok(artifact)
+    )?)
 }
 
 /// The embedded files, parsed.

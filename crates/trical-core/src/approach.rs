@@ -77,17 +77,16 @@ impl ApproachCorrection {
         if centres.len() < 3 {
             return None;
         }
-        // Three balls not in a line: the largest triangle they make is not flat.
-        let spread = (0..centres.len())
-            .flat_map(|i| (i + 1..centres.len()).map(move |j| (i, j)))
-            .flat_map(|(i, j)| {
-                let (a, b) = (centres[i], centres[j]);
-                centres
-                    .iter()
-                    .map(move |c| (b - a).cross(&(c - a)).norm() / (b - a).norm().max(1e-9))
-            })
-            .fold(0.0f64, f64::max);
-        if spread < 10.0 {
+        // Balls not in a line: their spread across the best line through them (the
+        // second principal axis of their scatter) is at least 10 mm.
+        let n = centres.len() as f64;
+        let mean = centres.iter().sum::<Vector3<f64>>() / n;
+        let scatter = centres.iter().fold(nalgebra::Matrix3::zeros(), |m, c| {
+            m + (c - mean) * (c - mean).transpose()
+        });
+        let mut spread = scatter.symmetric_eigenvalues().as_slice().to_vec();
+        spread.sort_by(f64::total_cmp);
+        if (spread[1].max(0.0) / n).sqrt() < 10.0 {
             return None;
         }
         let (from, to): (Vec<_>, Vec<_>) = self.pairs.iter().copied().unzip();

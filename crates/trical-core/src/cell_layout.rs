@@ -262,6 +262,20 @@ pub fn turned_placements(
         .collect())
 }
 
+/// `artifact` with its placements replaced by [`turned_placements`]`(base, count,
+/// span_deg)`, validated (placements need the artifact's nests).
+pub fn with_turned_placements(
+    artifact: &Artifact,
+    base: &Frame,
+    count: usize,
+    span_deg: f64,
+) -> Result<Artifact> {
+    let mut a = artifact.clone();
+    a.placements = turned_placements(base, count, span_deg)?;
+    a.validate()?;
+    Ok(a)
+}
+
 /// `artifact` scaled by `factor` about its balls' centroid (ball size and nests kept
 /// relative): the thesis artifact resized for a robot of another reach, so that it spans
 /// the same share of the workspace as it does of the KR6's (a calibration is only as good

@@ -282,10 +282,25 @@ impl CollisionModel {
         }
     }
 
-    /// The cell with its artifact parts (the boxes and the world capsules) moved by
-    /// `placement`, a turn by `rz_deg` about the vertical and a shift (an artifact
-    /// [`crate::artifact::Placement`]): capsules and box centres move, boxes turn with it.
-    pub fn with_artifact_moved(&self, placement: &Frame, rz_deg: f64) -> CollisionModel {
+    /// The cell as it stands for each placement of `artifact` (index 0: home, as
+    /// [`crate::Artifact::placement_of`] numbers them): only one placement is on the
+    /// table at a time.
+    pub fn per_placement(&self, artifact: &crate::Artifact) -> Vec<CollisionModel> {
+        std::iter::once(self.clone())
+            .chain(
+                artifact
+                    .placements
+                    .iter()
+                    .map(|p| self.with_artifact_moved(p)),
+            )
+            .collect()
+    }
+
+    /// The cell with its artifact parts (the boxes and the world capsules) moved to
+    /// `placement` (a turn about the vertical and a shift): capsules and box centres
+    /// move, boxes turn with it.
+    pub fn with_artifact_moved(&self, placement: &crate::Placement) -> CollisionModel {
+        let (frame, rz_deg) = (placement.frame(), placement.rz_deg);
         let boxes = self
             .boxes
             .iter()
@@ -294,7 +309,7 @@ impl CollisionModel {
                     b.centre(),
                     (Vector3::from(b.max_mm) - Vector3::from(b.min_mm)) / 2.0,
                 );
-                let c = placement.transform_point(&c);
+                let c = frame.transform_point(&c);
                 // Into (-180, 180].
                 let rz = -((180.0 - (b.rz_deg + rz_deg)).rem_euclid(360.0) - 180.0);
                 BoxSpec {
@@ -310,8 +325,8 @@ impl CollisionModel {
             .iter()
             .map(|c| match c.frame {
                 -1 => CapsuleSpec {
-                    from_mm: placement.transform_point(&Vector3::from(c.from_mm)).into(),
-                    to_mm: placement.transform_point(&Vector3::from(c.to_mm)).into(),
+                    from_mm: frame.transform_point(&Vector3::from(c.from_mm)).into(),
+                    to_mm: frame.transform_point(&Vector3::from(c.to_mm)).into(),
                     ..c.clone()
                 },
                 _ => c.clone(),

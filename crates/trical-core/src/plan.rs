@@ -221,14 +221,7 @@ pub fn generate_pool(
     let total = per_ball * balls.len();
     // Only one placement stands on the table at a time: each ball's poses are checked
     // against the artifact where that ball's placement puts it.
-    let cells: Vec<CollisionModel> = std::iter::once(cell.clone())
-        .chain(
-            artifact
-                .placements
-                .iter()
-                .map(|p| cell.with_artifact_moved(&p.frame(), p.rz_deg)),
-        )
-        .collect();
+    let cells = cell.per_placement(artifact);
     for (bi, ball) in balls.iter().enumerate() {
         let cell = &cells[Artifact::placement_of(ball.id).0.min(cells.len() - 1)];
         let centre = Vector3::from(ball.xyz_mm);

@@ -151,11 +151,12 @@ fn the_collision_model_moves_and_turns_with_the_artifact() {
     let cell = thesis_cell();
     assert!(!cell.boxes.is_empty() && cell.capsules.iter().any(|c| c.frame == -1));
     let (xyz, rz) = ([120.0, -40.0, 0.0], 35.0_f64);
-    let f = Frame::new(
-        trical_core::frame::rot_z(rz.to_radians()),
-        Vector3::from(xyz),
-    );
-    let moved = cell.with_artifact_moved(&f, rz);
+    let placement = |xyz_mm: [f64; 3], rz_deg: f64| Placement {
+        name: "moved".into(),
+        xyz_mm,
+        rz_deg,
+    };
+    let moved = cell.with_artifact_moved(&placement(xyz, rz));
     moved.validate().unwrap();
     assert_eq!(moved.table_z_mm, cell.table_z_mm);
     for (c, m) in cell.capsules.iter().zip(&moved.capsules) {
@@ -183,7 +184,7 @@ fn the_collision_model_moves_and_turns_with_the_artifact() {
         assert!(!hit(outside), "{}", b.name);
     }
     // Turns accumulate into (-180, 180].
-    let twice = moved.with_artifact_moved(&Frame::IDENTITY, 170.0);
+    let twice = moved.with_artifact_moved(&placement([0.0; 3], 170.0));
     assert!(
         twice
             .boxes
@@ -255,12 +256,7 @@ fn a_plan_over_placements_visits_each_in_turn_with_its_quota_and_clears_the_move
     let mut cws = trical_core::collision::CollisionWorkspace::default();
     for (id, c) in &p.poses {
         let k = Artifact::placement_of(*id).0;
-        let rz = if k == 0 {
-            0.0
-        } else {
-            a.placements[k - 1].rz_deg
-        };
-        let here = cell.with_artifact_moved(&a.placement_frame(k).unwrap(), rz);
+        let here = &cell.per_placement(&a)[k];
         chain.fk(&c.probe, &mut ws);
         assert!(here.check(&ws.frames, &mut cws).is_none(), "ball {id}");
         let tcp = chain.tcp(&c.probe).p;

@@ -79,13 +79,15 @@ pub fn new_cell(
     replace: bool,
 ) -> Result<NewCell, NewCellError> {
     let layout = propose_cell(robot, artifact, o)?;
-    let mut artifact = artifact.clone();
-    if let Some((n, span)) = turns {
-        artifact.placements =
-            trical_core::cell_layout::turned_placements(&layout.model.base.frame(), n, span)?;
-        artifact.validate()?;
-    }
-    let artifact = &artifact;
+    let artifact = &match turns {
+        Some((n, span)) => trical_core::cell_layout::with_turned_placements(
+            artifact,
+            &layout.model.base.frame(),
+            n,
+            span,
+        )?,
+        None => artifact.clone(),
+    };
     let existing: Vec<String> = FILES
         .iter()
         .filter(|f| dir.join(f).exists())

@@ -563,13 +563,13 @@ pub fn run(
     let placed;
     let cell = if o.placements > 0 {
         let mut c = cell.clone();
-        c.artifact.placements = trical_core::cell_layout::turned_placements(
-            &c.nominal.base.frame(),
+        c.artifact = trical_core::cell_layout::with_turned_placements(
+            &cell.artifact,
+            &cell.nominal.base.frame(),
             o.placements,
             o.placement_span_deg,
         )
         .map_err(core("placements"))?;
-        c.artifact.validate().map_err(core("placements"))?;
         placed = c;
         &placed
     } else {
