@@ -907,6 +907,8 @@ def plan(
     harmonics: bool = False,
     objective: str = "o1",
     validation_q_deg: npt.ArrayLike | None = None,
+    budget_min: float | None = None,
+    payloads_kg: Sequence[float] | None = None,
 ) -> Plan:
     """Plan ``per_ball`` probe poses at every ball of ``artifact`` for the nominal
     ``robot`` (thesis §4.1, §4.4; what ``trical plan`` does), without the GIL.
@@ -937,9 +939,18 @@ def plan(
         ``validation_q_deg`` (``trical plan --objective accuracy``).
     :param validation_q_deg: (N, 6) joint sets, degrees, where the plan should be
         accurate (e.g. :func:`plan_validation`); required with ``"accuracy"``.
+    :param budget_min: instead of ``per_ball`` (then the first guess), as many poses per
+        ball as this much cell time holds, minutes: the estimated cell time
+        (:attr:`Plan.cell_time_s`) plus two σ of the centring moves (``trical plan
+        --budget-min``).
+    :param payloads_kg: payloads the probe may carry, kg (e.g. ``[1.3, 6.0]``: TriCal
+        without and with its weight disks): every candidate enters the pool once per
+        payload and DETMAX chooses each pose's, so compliance is told from geometry;
+        each pose's is ``payload_kg`` in :meth:`Plan.to_json` (``trical plan --payloads``).
     :raises ValueError: ``per_ball``, ``pool`` or ``starts`` of 0, a negative or
         non-finite ``clearance_mm``, an unknown ``objective``, ``"accuracy"`` without
-        validation poses, a non-finite joint.
+        validation poses, a non-finite joint, a ``budget_min`` that is not a positive
+        finite time or cannot hold one pose per ball.
     :raises TypeError: ``cell`` is neither a Cell nor a path.
     :raises TricalIOError: the cell file cannot be read.
     :raises ModelError: the cell file is malformed or invalid.

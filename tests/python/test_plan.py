@@ -355,3 +355,41 @@ def test_plan_for_accuracy_keeps_each_balls_count_and_records_its_objective(
         trical.plan(nominal, artifact, cell, per_ball=8, pool=POOL, objective="accuracy")
     with pytest.raises(ValueError, match='"best" is not o1 or accuracy'):
         trical.plan(nominal, artifact, cell, per_ball=8, pool=POOL, objective="best")
+
+
+def test_a_budget_plans_the_most_poses_per_ball_that_fit(
+    nominal: trical.Robot, artifact: trical.Artifact, cell: trical.Cell
+) -> None:
+    budget_s = 20 * 60.0
+
+    # docs/formats.md: two σ (0.14 cycles a pose, full centring) of 8 s + 0.3 s cycles.
+    def margin(n: int) -> float:
+        return 2 * 0.14 * n * (8.0 + 0.3)
+
+    b = trical.plan(nominal, artifact, cell, pool=POOL, seed=0, budget_min=20)
+    k = len(b) // len(artifact)
+    assert len(b) == k * len(artifact) and 3 <= k < 20
+    assert b.cell_time_s + margin(len(b)) <= budget_s
+    more = trical.plan(nominal, artifact, cell, per_ball=k + 1, pool=POOL, seed=0)
+    assert more.cell_time_s + margin(len(more)) > budget_s
+    # The thesis' auto-centring took 30 s a pose on average (§2.5); travel adds a little.
+    assert 30.0 < b.cell_time_s / len(b) < 40.0
+    for bad in (math.nan, 0.0, -5.0, math.inf):
+        with pytest.raises(ValueError, match="budget"):
+            trical.plan(nominal, artifact, cell, pool=POOL, budget_min=bad)
+    with pytest.raises(ValueError, match="cannot hold the fewest poses"):
+        trical.plan(nominal, artifact, cell, pool=POOL, budget_min=0.5)
+
+
+def test_payloads_give_each_pose_one_in_the_plan_file(
+    nominal: trical.Robot, artifact: trical.Artifact, cell: trical.Cell
+) -> None:
+    p = trical.plan(nominal, artifact, cell, per_ball=6, pool=POOL, payloads_kg=[1.3, 6.0])
+    kg = [q["payload_kg"] for q in json.loads(p.to_json())["poses"]]
+    assert sorted(set(kg)) == [1.3, 6.0] and len(kg) == 6 * len(artifact)
+    # Poses come in one run per payload: the operator changes the disks once.
+    assert sum(1 for a, b in zip(kg, kg[1:]) if a != b) == 1
+    assert "payload_kg" not in json.loads(trical.plan(nominal, artifact, cell, per_ball=6,
+                                                      pool=POOL).to_json())["poses"][0]
+    with pytest.raises(ValueError, match="payloads"):
+        trical.plan(nominal, artifact, cell, per_ball=6, pool=POOL, payloads_kg=[1.3, 1.3])

@@ -31,7 +31,7 @@ use trical_io::campaign::{self, CampaignSettings, Summary};
 use trical_io::plan_file::PlanFile;
 use trical_io::report::Report;
 use trical_io::sim::in_process::SimCell;
-use trical_io::thesis::Levers;
+use trical_io::thesis::{Levers, ThesisOptions};
 
 /// The shipped files, embedded (`crate::data`) so the demo runs from any folder with the
 /// binary alone.
@@ -69,14 +69,25 @@ pub struct DemoArgs {
     pub robot: Option<PathBuf>,
     /// This many more placements of the artifact, turned about axis 1 by up to
     /// ±--placement-span-deg (a campaign that moves the artifact between them).
-    #[arg(long, default_value_t = 0)]
-    pub placements: usize,
-    /// With --placements: the largest turn, degrees.
-    #[arg(long, default_value_t = 60.0, requires = "placements")]
-    pub placement_span_deg: f64,
-    /// Poses planned per ball (of every placement).
-    #[arg(long, default_value_t = 20)]
-    pub per_ball: usize,
+    /// Default 0 (`--thesis --protocol trical`: 2).
+    #[arg(long)]
+    pub placements: Option<usize>,
+    /// With --placements: the largest turn, degrees (default 60; `--protocol trical`: 30).
+    #[arg(long)]
+    pub placement_span_deg: Option<f64>,
+    /// Poses planned per ball (of every placement). Default 20; `--thesis --protocol
+    /// trical`: as many as its cell-time budget holds.
+    #[arg(long)]
+    pub per_ball: Option<usize>,
+    /// With --thesis: plan as many poses per ball as this much cell time holds, minutes
+    /// (`--protocol trical`: the thesis protocol's 80 × 30 s = 40 min).
+    #[arg(long, requires = "thesis", conflicts_with = "per_ball")]
+    pub budget_min: Option<f64>,
+    /// With --thesis: two payloads of the probe, kg (e.g. `1.3,6`: TriCal without and with
+    /// its weight disks), DETMAX choosing each pose's; the operator changes the disks
+    /// once per placement.
+    #[arg(long, requires = "thesis", value_delimiter = ',', value_name = "KG,KG")]
+    pub payloads: Option<Vec<f64>>,
     /// The thesis protocol on the thesis-faithful simulation (its fitted error model,
     /// tracker-facing validation, O1 tracker calibration), printed beside Tables 5.2/5.3.
     #[arg(long, conflicts_with_all = ["short", "unmodelled_deg", "tracker_noise_mm"])]
@@ -85,9 +96,10 @@ pub struct DemoArgs {
     /// and write OUT/thesis-errors.toml instead of running the protocol.
     #[arg(long, requires = "thesis")]
     pub fit: bool,
-    /// With --thesis: the TriCal protocol — the thesis' (80 O1 poses, 31 parameters) or
-    /// trical's (the same campaign, plus the joints' transmission errors where
-    /// cross-validation accepts them).
+    /// With --thesis: the TriCal protocol — the thesis' (80 O1 poses at one placement, 31
+    /// parameters) or trical's (the artifact at three placements, accept-residual
+    /// centring, as many poses as the thesis protocol's 40 min hold, and the joints'
+    /// transmission errors where cross-validation accepts them).
     #[arg(long, value_enum, default_value_t = ProtocolArg::Thesis, requires = "thesis")]
     pub protocol: ProtocolArg,
     /// With --thesis: the thesis' protocol with only these of trical's levers (to measure
@@ -107,7 +119,7 @@ pub struct DemoArgs {
 pub enum ProtocolArg {
     /// The thesis' TriCal protocol.
     Thesis,
-    /// trical's TriCal protocol: every lever.
+    /// trical's TriCal protocol: every lever, three placements, the thesis' cell time.
     Trical,
 }
 
@@ -124,7 +136,45 @@ pub enum LeverArg {
     Accuracy,
 }
 
+/// The largest turn of `--placements` when not given, degrees.
+const DEFAULT_SPAN_DEG: f64 = 60.0;
+
 impl DemoArgs {
+    /// The thesis-faithful run's options: the protocol's own (`ThesisOptions::trical`
+    /// for `--protocol trical`), with what the command line gives in their place.
+    pub fn thesis_options(&self) -> anyhow::Result<ThesisOptions> {
+        let base = if self.levers.is_none() && self.protocol == ProtocolArg::Trical {
+            ThesisOptions::trical(self.seed)
+        } else {
+            ThesisOptions {
+                seed: self.seed,
+                levers: self.levers(),
+                ..ThesisOptions::default()
+            }
+        };
+        let payloads_kg = match self.payloads.as_deref() {
+            None => base.payloads_kg,
+            Some(p) => Some(<[f64; 2]>::try_from(p).map_err(|_| {
+                anyhow::anyhow!(
+                    "--payloads takes two masses in kg (e.g. 1.3,6), not {}",
+                    p.len()
+                )
+            })?),
+        };
+        Ok(ThesisOptions {
+            per_ball: self.per_ball.unwrap_or(base.per_ball),
+            placements: self.placements.unwrap_or(base.placements),
+            placement_span_deg: self.placement_span_deg.unwrap_or(base.placement_span_deg),
+            payloads_kg,
+            budget_s: match (self.budget_min, self.per_ball) {
+                (Some(m), _) => Some(m * 60.0),
+                (None, Some(_)) => None,
+                (None, None) => base.budget_s,
+            },
+            ..base
+        })
+    }
+
     /// The protocol's levers from `--protocol` / `--levers`.
     pub fn levers(&self) -> Levers {
         let Some(on) = &self.levers else {
@@ -249,8 +299,8 @@ fn placed(a: &DemoArgs, artifact: Artifact, robot: &RobotModel) -> anyhow::Resul
     Ok(trical_core::cell_layout::with_turned_placements(
         &artifact,
         &robot.base.frame(),
-        a.placements,
-        a.placement_span_deg,
+        a.placements.unwrap_or(0),
+        a.placement_span_deg.unwrap_or(DEFAULT_SPAN_DEG),
     )?)
 }
 
@@ -292,7 +342,7 @@ pub(crate) fn prepare_out(out: &std::path::Path) -> anyhow::Result<()> {
 fn plan_step(a: &DemoArgs, inp: &Inputs, hidden: bool) -> anyhow::Result<(PlanFile, Plan)> {
     let mut o = PlanOptions {
         pool_orientations: if a.short { 2000 } else { 6000 },
-        per_ball: a.per_ball,
+        per_ball: a.per_ball.unwrap_or(PlanOptions::default().per_ball),
         ..PlanOptions::default()
     };
     o.detmax.seed = a.seed;

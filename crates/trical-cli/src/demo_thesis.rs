@@ -174,10 +174,10 @@ fn table(r: &ThesisRun, t: &ThesisResults, levers: &Levers) -> anyhow::Result<St
     )?;
     writeln!(
         out,
-        "TriCal campaign: {} poses, {} centring moves, {:.0} s of robot motion; O1 {:.4} (tracker poses O1 {:.4}).",
+        "TriCal campaign: {} poses, {} centring moves, {:.0} min of cell time; O1 {:.4} (tracker poses O1 {:.4}).",
         r.measurements.len(),
         r.centering_moves,
-        r.cell_time_s,
+        r.cell_time_s / 60.0,
         r.plan.observability.O1,
         tr.o1
     )?;
@@ -188,14 +188,7 @@ fn table(r: &ThesisRun, t: &ThesisResults, levers: &Levers) -> anyhow::Result<St
 pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
     let cell = shipped_cell()?;
     std::fs::create_dir_all(&a.out)?;
-    let o = ThesisOptions {
-        seed: a.seed,
-        levers: a.levers(),
-        per_ball: a.per_ball,
-        placements: a.placements,
-        placement_span_deg: a.placement_span_deg,
-        ..ThesisOptions::default()
-    };
+    let o = a.thesis_options()?;
     if a.fit {
         return fit(&cell, &o, a, json);
     }
@@ -225,6 +218,7 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
         },
         "predicted_trical": prediction_json(&r.predicted),
         "cell_time_s": r.cell_time_s,
+        "placements": o.placements,
         "centering_moves": r.centering_moves,
         "points": r.measurements.len(),
         "o1": {"trical": r.plan.observability.O1, "tracker": tr.o1},
@@ -237,6 +231,12 @@ pub fn run(a: &DemoArgs, json: bool) -> anyhow::Result<()> {
             "tracker": {"mean": t.laser_tracker.mean, "max": t.laser_tracker.max, "std": t.laser_tracker.std},
         },
     });
+    if let Some(b) = o.budget_s {
+        v["budget_s"] = b.into();
+    }
+    if let Some(p) = o.payloads_kg {
+        v["payloads_kg"] = serde_json::json!(p);
+    }
     if let Some(sel) = &r.selection {
         v["selection"] = serde_json::to_value(SelectionReport::new(sel))?;
     }

@@ -34,6 +34,11 @@ pub struct MeasureArgs {
     /// Default: home on a real cell, every placement on the simulated one.
     #[arg(long, value_name = "NAME")]
     placement: Option<String>,
+    /// The payload now on the probe, kg (a plan with `--payloads`): only its poses are
+    /// measured; the rest wait for their own session. Default: the simulated cell
+    /// changes it itself; a real cell stops at the plan's first payload.
+    #[arg(long, value_name = "KG")]
+    payload: Option<f64>,
 }
 
 /// A campaign error with the flag that helps, and its exit status (a stop by Ctrl-C: 130).
@@ -106,6 +111,7 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             home_deg: plan.poses.first().map(|p| p.approach_deg),
             accept_below_mm: a.accept_below_mm,
             placement,
+            payload_kg: a.payload,
         };
         let mut c = cell.connect(&opts).await?;
         anyhow::Ok(
@@ -144,8 +150,8 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
         let elsewhere = match s.elsewhere {
             0 => String::new(),
             n => format!(
-                "; {n} poses on other placements of the artifact wait: move it, then \
-                 --resume --placement NAME"
+                "; {n} poses on other placements of the artifact or payloads wait: move it \
+                 or change the disks, then --resume --placement NAME / --payload KG"
             ),
         };
         crate::output::text(&format!(

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use trical_core::plan::{PlanOptions, plan_with_objective};
 use trical_io::cell::Cell;
-use trical_io::plan_file::PlanFile;
+use trical_io::plan_file::{PlanFile, PredictedRecord};
 use trical_io::plan_prediction::predict_plan;
 
 /// Arguments of `trical plan`.
@@ -21,9 +21,18 @@ pub struct PlanArgs {
     /// Cell TOML (its `[collision]` model).
     #[arg(long, value_name = "FILE")]
     cell: PathBuf,
-    /// Poses per ball.
+    /// Poses per ball (with --budget-min: the first guess).
     #[arg(long, default_value_t = 20)]
     per_ball: usize,
+    /// Plan as many poses per ball as this much cell time holds, minutes (the estimated
+    /// cell time with a margin of two σ of the centring moves; docs/formats.md).
+    #[arg(long, value_name = "MIN")]
+    budget_min: Option<f64>,
+    /// Payloads the probe may carry, kg (with and without its weight disks, e.g.
+    /// `1.3,6`): DETMAX chooses the payload of each pose with it, so compliance is
+    /// told from geometry; poses are ordered by payload (one change each).
+    #[arg(long, value_name = "KG,KG", value_delimiter = ',')]
+    payloads: Vec<f64>,
     /// Orientation samples for the pool, over the artifact's balls (each gives up to 8 IK
     /// branches; each placement of the artifact adds as many).
     #[arg(long, default_value_t = 4000)]
@@ -96,34 +105,40 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
     let cell = Cell::read(&a.cell)?;
     // Inputs of the prediction are read before the work, so a bad file costs nothing.
     let (errors, validation) = prediction_inputs(a)?;
-    let mut o = PlanOptions {
-        pool_orientations: a.pool,
-        per_ball: a.per_ball,
-        approach_clearance_mm: a.clearance_mm,
-        ..PlanOptions::default()
-    };
-    o.detmax.seed = a.seed;
-    o.detmax.starts = a.starts;
-    let mut bars = crate::progress::Stages::new(crate::progress::hidden(json));
     let objective = trical_core::plan::Objective::parse(&a.objective)?;
-    let p = plan_with_objective(
+    let settings = cell.campaign_settings(None);
+    let collision = cell.collision()?;
+    let mut bars = crate::progress::Stages::new(crate::progress::hidden(json));
+    let mut plan_with = |per_ball: usize| {
+        let mut o = PlanOptions {
+            pool_orientations: a.pool,
+            per_ball,
+            approach_clearance_mm: a.clearance_mm,
+            payloads_kg: a.payloads.clone(),
+            ..PlanOptions::default()
+        };
+        o.detmax.seed = a.seed;
+        o.detmax.starts = a.starts;
+        plan_with_objective(
+            &model,
+            &artifact,
+            collision,
+            &o,
+            objective,
+            validation.as_deref(),
+            &mut |stage, done, total| bars.update(stage, done, total),
+        )
+    };
+    let p = trical_io::cell_time::plan_per_ball_or_budget(
+        a.budget_min.map(|m| m * 60.0),
+        a.per_ball,
         &model,
         &artifact,
-        cell.collision()?,
-        &o,
-        objective,
-        validation.as_deref(),
-        &mut |stage, done, total| bars.update(stage, done, total),
+        &settings,
+        &mut plan_with,
     )?;
     bars.finish();
-    let file = PlanFile::new(&model.name, &p).with_cell_time(
-        &model,
-        &artifact,
-        &cell.campaign_settings(None),
-    );
-    // A plan with a non-finite number (a `null` in plan.json) is refused before writing.
-    crate::output::finite_json(&file)?;
-    file.write(&a.out)?;
+    let mut file = PlanFile::new(&model.name, &p).with_cell_time(&model, &artifact, &settings);
     let head = cell.tracker().ok().map(|t| t.xyz_mm);
     let pp = predict_plan(
         &model,
@@ -142,6 +157,10 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
             a.validation.as_deref().unwrap_or(&a.out).display()
         )
     };
+    file.predicted = Some(PredictedRecord::new(&pp.prediction, &pool));
+    // A plan with a non-finite number (a `null` in plan.json) is refused before writing.
+    crate::output::finite_json(&file)?;
+    file.write(&a.out)?;
     let params = model.identified_parameters();
     let mut out = std::io::stdout().lock();
     if json {
@@ -155,6 +174,22 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
         writeln!(out, "{v}")?;
         return Ok(());
     }
+    let margin_s = trical_io::cell_time::cell_time_margin_s(&file, &settings);
+    let balls = artifact.placed_balls().len().max(1);
+    summary_text(&mut out, a, &file, balls, margin_s)?;
+    write!(out, "{}", crate::prediction::text(&pp.prediction, &pool))?;
+    Ok(())
+}
+
+/// The text summary of a plan written to `a.out` (`balls` placed balls; `margin_s`: the
+/// budget's margin).
+fn summary_text(
+    out: &mut dyn Write,
+    a: &PlanArgs,
+    file: &PlanFile,
+    balls: usize,
+    margin_s: f64,
+) -> anyhow::Result<()> {
     let r = &file.rejected;
     writeln!(
         out,
@@ -180,6 +215,14 @@ pub fn run(a: &PlanArgs, json: bool) -> anyhow::Result<()> {
         file.cell_time_s.unwrap_or(f64::NAN),
         a.out.display()
     )?;
-    write!(out, "{}", crate::prediction::text(&pp.prediction, &pool))?;
+    if let Some(m) = a.budget_min {
+        writeln!(
+            out,
+            "budget {m} min: {} poses per ball (estimated {:.1} min, {:.1} min more if the centring takes two σ more moves)",
+            file.poses.len() / balls,
+            file.cell_time_s.unwrap_or(f64::NAN) / 60.0,
+            margin_s / 60.0
+        )?;
+    }
     Ok(())
 }

@@ -302,6 +302,11 @@ fn plan_and_measure_on_the_simulated_cell() {
     );
     assert_eq!(prediction["n_validation"], 20);
     assert_eq!(v, json(&std::fs::read_to_string(d("plan.json")).unwrap()));
+    // The file records the prediction it printed.
+    assert_eq!(v["predicted"]["mean_mm"], prediction["mean_mm"]);
+    assert_eq!(v["predicted"]["max_mm"], prediction["max_mm"]);
+    assert_eq!(v["predicted"]["n_validation"], 20);
+    assert!(v["cell_time_s"].as_f64().unwrap() > 0.0);
     let (c, out, err) = trical(&[
         "measure",
         "--cell",
@@ -529,6 +534,12 @@ fn demo_thesis_trical_protocol_writes_what_it_reports() {
     assert_eq!(c, 0, "{err}");
     let v = json(out.lines().last().unwrap());
     assert_eq!(v["protocol"], "trical");
+    // trical's protocol: three placements, as many poses as the thesis' 40 min hold.
+    assert_eq!(v["placements"], 2);
+    assert_eq!(v["budget_s"], 2400.0);
+    assert!(v["cell_time_s"].as_f64().unwrap() <= 2400.0, "{v}");
+    let art = std::fs::read_to_string(out_dir.join("artifact.toml")).unwrap();
+    assert_eq!(art.matches("[[placements]]").count(), 2, "{art}");
     let accepted: Vec<String> = v["selection"]["accepted"]
         .as_array()
         .unwrap()
@@ -564,7 +575,7 @@ fn demo_thesis_trical_protocol_writes_what_it_reports() {
         "--robot",
         s(&data("robots/kr6-r700-sixx.toml")),
         "--artifact",
-        s(&data("artifacts/thesis-4ball.toml")),
+        s(&out_dir.join("artifact.toml")),
         "--measurements",
         s(&out_dir.join("measurements.csv")),
         "--harmonics",

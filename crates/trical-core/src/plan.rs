@@ -53,7 +53,15 @@ pub struct PlanOptions {
     pub approach_clearance_mm: f64,
     /// DETMAX options (starts, seed).
     pub detmax: DetmaxOptions,
+    /// Payloads the poses may be measured with, kg (the probe with or without its weight
+    /// disks; at most [`MAX_PAYLOADS`]): every candidate enters the pool once per payload,
+    /// its compliance columns under that payload's torques, so DETMAX chooses poses and
+    /// payloads together. Empty: the model's payload alone.
+    pub payloads_kg: Vec<f64>,
 }
+
+/// The most payloads a plan may use.
+pub const MAX_PAYLOADS: usize = 4;
 
 impl Default for PlanOptions {
     fn default() -> Self {
@@ -68,6 +76,7 @@ impl Default for PlanOptions {
             stem_margin_deg: 10.0,
             approach_clearance_mm: 30.0,
             detmax: DetmaxOptions::default(),
+            payloads_kg: Vec::new(),
         }
     }
 }
@@ -96,6 +105,8 @@ pub struct Candidate {
     pub probe: Joints,
     /// The same orientation backed off along the approach axis, rad.
     pub approach: Joints,
+    /// The payload it is measured with, kg (None: the model's).
+    pub payload_kg: Option<f64>,
 }
 
 /// A plan: the chosen poses in execution order.
@@ -289,6 +300,7 @@ pub fn generate_pool(
                     ball_index: bi,
                     probe: s.q,
                     approach: app,
+                    payload_kg: None,
                 });
             }
         }
@@ -341,8 +353,28 @@ pub fn pool_blocks_scaled(
     groups: usize,
 ) -> (Pool, Vec<f64>) {
     let m = params.len();
-    let probes: Vec<Joints> = cands.iter().map(|c| c.probe).collect();
-    let mut blocks = scaled_blocks(model, &probes, params, &vec![1.0; m]);
+    let mut blocks = vec![0.0; 3 * m * cands.len()];
+    // Each payload's candidates through the model under that payload's torques.
+    let mut payloads: Vec<Option<f64>> = Vec::new();
+    for c in cands {
+        if !payloads.contains(&c.payload_kg) {
+            payloads.push(c.payload_kg);
+        }
+    }
+    for payload in payloads {
+        let mut under = model.clone();
+        if let Some(kg) = payload {
+            under.payload.mass_kg = kg;
+        }
+        let idx: Vec<usize> = (0..cands.len())
+            .filter(|&i| cands[i].payload_kg == payload)
+            .collect();
+        let probes: Vec<Joints> = idx.iter().map(|&i| cands[i].probe).collect();
+        let b = scaled_blocks(&under, &probes, params, &vec![1.0; m]);
+        for (j, &i) in idx.iter().enumerate() {
+            blocks[3 * m * i..3 * m * (i + 1)].copy_from_slice(&b[3 * m * j..3 * m * (j + 1)]);
+        }
+    }
     // Column RMS over the pool (per pose).
     let n = cands.len().max(1) as f64;
     let mut scale = vec![0.0; m];
@@ -540,6 +572,7 @@ fn plan_for(
     let params = model.identified_parameters();
     let balls = artifact.placed_balls();
     let groups = balls.len();
+    let cands = with_payloads(cands, &o.payloads_kg)?;
     let (pool, scale) = pool_blocks_scaled(model, &cands, &params, groups);
     let quota = vec![o.per_ball; groups];
     let mut sel = detmax::detmax(&pool, &quota, &o.detmax, &mut |d, t| {
@@ -564,18 +597,36 @@ fn plan_for(
             .unwrap_or(180.0)
             .to_radians()
     });
-    // Travel order within each placement, placements in turn: the operator moves the
-    // artifact once per placement.
+    // Travel order within each placement and payload, those in turn: the operator moves
+    // the artifact once per placement and changes the payload once per payload in it,
+    // the payloads in reverse order at every other placement (the last one stays on).
     let placement = |i: usize| Artifact::placement_of(balls[cands[i].ball_index].id).0;
+    let setups: Vec<Option<f64>> = if o.payloads_kg.is_empty() {
+        vec![None]
+    } else {
+        o.payloads_kg.iter().map(|p| Some(*p)).collect()
+    };
     let mut poses = Vec::with_capacity(sel.poses.len());
     let mut travel_s = 0.0;
-    for k in 0..artifact.placement_count() {
+    let order = |k: usize| -> Vec<Option<f64>> {
+        let mut s = setups.clone();
+        if k % 2 == 1 {
+            s.reverse();
+        }
+        s
+    };
+    for (k, payload) in
+        (0..artifact.placement_count()).flat_map(|k| order(k).into_iter().map(move |p| (k, p)))
+    {
         let here: Vec<usize> = sel
             .poses
             .iter()
             .copied()
-            .filter(|&i| placement(i) == k)
+            .filter(|&i| placement(i) == k && cands[i].payload_kg == payload)
             .collect();
+        if here.is_empty() {
+            continue;
+        }
         let probes: Vec<Joints> = here.iter().map(|&i| cands[i].probe).collect();
         let (order, t) = order_for_travel(&probes, &speed);
         travel_s += t;
@@ -612,6 +663,42 @@ pub fn observability_at(
     observability_of(&pool, &sel)
 }
 
+/// `cands` once per payload of `payloads_kg` (unchanged when it is empty); refused by name
+/// when there are more than [`MAX_PAYLOADS`], a repeat, or a mass that is not finite in
+/// [0, `MAX_MASS_KG`].
+fn with_payloads(cands: Vec<Candidate>, payloads_kg: &[f64]) -> Result<Vec<Candidate>> {
+    let bad = |reason: String| CoreError::InvalidOption {
+        name: "payloads".into(),
+        reason,
+    };
+    if payloads_kg.len() > MAX_PAYLOADS {
+        return Err(bad(format!(
+            "{} payloads; at most {MAX_PAYLOADS}",
+            payloads_kg.len()
+        )));
+    }
+    for (i, p) in payloads_kg.iter().enumerate() {
+        if !(p.is_finite() && (0.0..=crate::model::MAX_MASS_KG).contains(p)) {
+            return Err(bad(format!("{p} kg is not a mass in [0, 1e5] kg")));
+        }
+        if payloads_kg[..i].contains(p) {
+            return Err(bad(format!("{p} kg is given twice")));
+        }
+    }
+    if payloads_kg.is_empty() {
+        return Ok(cands);
+    }
+    Ok(payloads_kg
+        .iter()
+        .flat_map(|p| {
+            cands.iter().map(move |c| Candidate {
+                payload_kg: Some(*p),
+                ..*c
+            })
+        })
+        .collect())
+}
+
 /// The scaled blocks ([`pool_blocks`]) of the TCP point at joint sets `qs` (rad), one
 /// group: a tracker's poses, or any set judged on O1 without balls.
 pub fn point_pool(model: &RobotModel, qs: &[Joints], params: &[ParamId]) -> Pool {
@@ -621,6 +708,7 @@ pub fn point_pool(model: &RobotModel, qs: &[Joints], params: &[ParamId]) -> Pool
             ball_index: 0,
             probe: *q,
             approach: *q,
+            payload_kg: None,
         })
         .collect();
     pool_blocks(model, &cands, params, 1)

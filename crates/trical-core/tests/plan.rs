@@ -226,3 +226,38 @@ fn identification_from_planned_poses_validates_better_than_from_random_pool_pose
     );
     eprintln!("mean validation error: planned {err_plan:.4} mm, random {err_rand:.4} mm");
 }
+
+#[test]
+fn payloads_give_every_pose_one_of_them_in_one_run_each_and_bad_ones_are_refused() {
+    let model = common::nominal();
+    let (art, cell) = (artifact(), cell());
+    let o = PlanOptions {
+        pool_orientations: 1200,
+        per_ball: 6,
+        payloads_kg: vec![1.3, 6.0],
+        ..PlanOptions::default()
+    };
+    let p = plan::plan(&model, &art, &cell, &o, &mut |_, _, _| {}).unwrap();
+    assert_eq!(p.poses.len(), 24);
+    let kg: Vec<f64> = p.poses.iter().map(|(_, c)| c.payload_kg.unwrap()).collect();
+    assert!(kg.contains(&1.3) && kg.contains(&6.0), "{kg:?}");
+    assert_eq!(kg.windows(2).filter(|w| w[0] != w[1]).count(), 1, "{kg:?}");
+    for b in &art.balls {
+        assert_eq!(p.poses.iter().filter(|(id, _)| *id == b.id).count(), 6);
+    }
+    for (bad, what) in [
+        (vec![1.3, 1.3], "twice"),
+        (vec![f64::NAN], "not a mass"),
+        (vec![-1.0], "not a mass"),
+        (vec![1.0, 2.0, 3.0, 4.0, 5.0], "at most 4"),
+    ] {
+        let o = PlanOptions {
+            payloads_kg: bad.clone(),
+            ..o.clone()
+        };
+        let e = plan::plan(&model, &art, &cell, &o, &mut |_, _, _| {})
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("payloads") && e.contains(what), "{bad:?}: {e}");
+    }
+}

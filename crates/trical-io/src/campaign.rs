@@ -184,6 +184,11 @@ pub struct CampaignSettings {
     /// cell: the operator moves the artifact between sessions); `None` measures every
     /// pose (a simulated cell, where every placement's balls stand at once).
     pub placement: Option<usize>,
+    /// Which payload the probe carries, kg (a plan with payloads): `Some(kg)` measures the
+    /// poses planned with it (a real cell: the operator changes the weight disks between
+    /// sessions); `None` measures every pose, telling the robot each change
+    /// ([`RobotLink::set_payload`]: a simulated cell).
+    pub payload_kg: Option<f64>,
     /// Aim each pose by the nominal model's error the poses recorded so far measured
     /// (`trical_core::approach`), up to this many mm; `None`: send the plan's joints as
     /// they are (the thesis' procedure).
@@ -199,6 +204,7 @@ impl Default for CampaignSettings {
             readback_tolerance_deg: 0.01,
             stroke_mm: 12.5,
             placement: None,
+            payload_kg: None,
             correct_approach_mm: None,
         }
     }
@@ -275,8 +281,39 @@ impl<'a> CampaignInputs<'a> {
                 ),
             }));
         }
+        let payloads: Vec<f64> = self
+            .plan
+            .poses
+            .iter()
+            .filter_map(|p| p.payload_kg)
+            .collect();
+        if let Some(kg) = settings.payload_kg
+            && !payloads.contains(&kg)
+        {
+            let mut listed: Vec<String> = payloads.iter().map(|p| format!("{p}")).collect();
+            listed.dedup();
+            return Err(CampaignError::Settings(InvalidSetting {
+                field: "payload",
+                reason: if listed.is_empty() {
+                    format!("{kg} kg: the plan has no payloads (plan --payloads)")
+                } else {
+                    format!(
+                        "{kg} kg is not a payload of the plan ({} kg)",
+                        listed.join(", ")
+                    )
+                },
+            }));
+        }
         let known: Vec<u32> = self.artifact.placed_balls().iter().map(|b| b.id).collect();
         for (i, p) in self.plan.poses.iter().enumerate() {
+            if let Some(kg) = p.payload_kg
+                && !(kg.is_finite() && (0.0..=trical_core::model::MAX_MASS_KG).contains(&kg))
+            {
+                return Err(CampaignError::Settings(InvalidSetting {
+                    field: "payload_kg",
+                    reason: format!("pose {}: {kg} kg is not a mass in [0, 1e5] kg", i + 1),
+                }));
+            }
             if !known.contains(&p.ball) {
                 return Err(CampaignError::UnknownBall {
                     pose: i + 1,
@@ -528,13 +565,22 @@ fn json_arr(v: &[f64]) -> String {
 
 /// One campaign row: plan index, ball, the joints exactly as the controller reported
 /// them (degrees, shortest round-trip form: the same text as the MCAP's `/joints`), the
-/// readings, an empty payload.
-fn campaign_row(idx: usize, ball: u32, q_deg: &[f64; 6], r: &[f64; 3]) -> String {
+/// readings, the payload the pose was measured with (empty: the model's).
+fn campaign_row(
+    idx: usize,
+    ball: u32,
+    q_deg: &[f64; 6],
+    r: &[f64; 3],
+    payload_kg: Option<f64>,
+) -> String {
     let mut s = format!("{idx},{ball}");
     for v in q_deg.iter().chain(r) {
         s.push_str(&format!(",{v}"));
     }
     s.push(',');
+    if let Some(kg) = payload_kg {
+        s.push_str(&format!("{kg}"));
+    }
     s
 }
 
@@ -911,6 +957,7 @@ fn record_row(
     (idx, ball): (usize, u32),
     q_deg: &[f64; 6],
     r: &[f64; 3],
+    payload_kg: Option<f64>,
 ) -> Result<(), CampaignError> {
     s.record(
         Topic::Joints,
@@ -924,7 +971,8 @@ fn record_row(
         path: s.folder.csv.clone(),
         cause,
     };
-    writeln!(s.folder.log, "{}", campaign_row(idx, ball, q_deg, r)).map_err(werr)?;
+    let row = campaign_row(idx, ball, q_deg, r, payload_kg);
+    writeln!(s.folder.log, "{row}").map_err(werr)?;
     s.folder.log.sync_data().map_err(werr)?;
     s.recorded += 1;
     s.summary.measured += 1;
@@ -947,7 +995,7 @@ async fn measure_pose<R: RobotLink, P: Probe>(
     let q = ptp(s, robot, at, "ptp_probe", probe_at, slow).await?;
     let moves_before = s.summary.centering_moves;
     let (r, q) = centre(s, robot, probe, (idx, pose), approach, q, progress).await?;
-    record_row(s, at, &q, &r)?;
+    record_row(s, at, &q, &r, pose.payload_kg)?;
     s.learn(pose.ball, &q, &r);
     let moves = s.summary.centering_moves - moves_before;
     s.event(idx, "recorded", &format!("{moves} centring moves"));
@@ -959,6 +1007,54 @@ async fn measure_pose<R: RobotLink, P: Probe>(
         residual_mm: 0.0,
     });
     Ok(())
+}
+
+/// What stands in the cell: the artifact's placement and the probe's payload.
+#[derive(Default)]
+struct Setup {
+    standing: Option<usize>,
+    carrying: Option<f64>,
+}
+
+/// Whether pose `idx` is this session's (its placement and payload), and if so the cell
+/// set up for it: the placement announced, a new payload put on the robot (or, with
+/// the session's payload given, only announced).
+async fn set_up<R: RobotLink>(
+    s: &mut Session<'_>,
+    robot: &mut R,
+    (idx, pose): (usize, &PlannedPose),
+    setup: &mut Setup,
+) -> Result<bool, CampaignError> {
+    let settings = s.settings;
+    let (k, _) = Artifact::placement_of(pose.ball);
+    if settings.placement.is_some_and(|on| on != k)
+        || settings
+            .payload_kg
+            .is_some_and(|on| pose.payload_kg.is_some_and(|p| p != on))
+    {
+        s.summary.elsewhere += 1;
+        return Ok(false);
+    }
+    if s.artifact.placement_count() > 1 && setup.standing != Some(k) {
+        setup.standing = Some(k);
+        let name = s.artifact.placement_name(k);
+        s.event(
+            idx,
+            "placement",
+            &format!("artifact at placement {k} ({name})"),
+        );
+    }
+    if let Some(kg) = pose.payload_kg
+        && setup.carrying != Some(kg)
+    {
+        setup.carrying = Some(kg);
+        if settings.payload_kg.is_none() {
+            let told = robot.set_payload(kg).await;
+            told.map_err(|e| s.device(idx, pose.ball, e))?;
+        }
+        s.event(idx, "payload", &format!("probe carries {kg} kg"));
+    }
+    Ok(true)
 }
 
 /// Run the plan of `inputs` on the cell; write `measurements.csv`, `campaign.json` and
@@ -1016,25 +1112,19 @@ pub async fn run<R: RobotLink, P: Probe>(
         &format!("{total} poses planned, {recorded} already recorded"),
     );
     let mut result = Ok(());
-    let mut standing = None;
+    let mut setup = Setup::default();
     for (i, pose) in plan.poses.iter().enumerate() {
         if s.folder.done.contains(&(i + 1)) {
             s.summary.skipped += 1;
             continue;
         }
-        let (k, _) = Artifact::placement_of(pose.ball);
-        if settings.placement.is_some_and(|on| on != k) {
-            s.summary.elsewhere += 1;
-            continue;
-        }
-        if inputs.artifact.placement_count() > 1 && standing != Some(k) {
-            standing = Some(k);
-            let name = inputs.artifact.placement_name(k);
-            s.event(
-                i + 1,
-                "placement",
-                &format!("artifact at placement {k} ({name})"),
-            );
+        match set_up(&mut s, robot, (i + 1, pose), &mut setup).await {
+            Ok(true) => {}
+            Ok(false) => continue,
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
         }
         result = match s.check_stop(i + 1, "by the user") {
             Ok(()) => measure_pose(&mut s, robot, probe, (i + 1, pose), progress).await,
@@ -1047,7 +1137,7 @@ pub async fn run<R: RobotLink, P: Probe>(
     if result.is_ok() {
         let elsewhere = match s.summary.elsewhere {
             0 => String::new(),
-            n => format!("; {n} on other placements of the artifact"),
+            n => format!("; {n} on other placements of the artifact or payloads"),
         };
         s.event(
             0,

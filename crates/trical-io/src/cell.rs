@@ -198,6 +198,10 @@ pub struct ConnectOptions {
     /// [`trical_core::Artifact::placement_index`]). `None`: a real cell measures the
     /// home placement; the simulated cell has every placement's balls and measures all.
     pub placement: Option<usize>,
+    /// The payload on the probe, kg, for a plan with payloads (see
+    /// [`crate::campaign::CampaignSettings::payload_kg`]). `None`: the simulated cell
+    /// changes it itself; a real cell refuses such a plan's first payload change.
+    pub payload_kg: Option<f64>,
 }
 
 /// The robot of a connected cell: the simulated one or the KRL program over KUKAVARPROXY.
@@ -219,6 +223,13 @@ pub enum CellProbe {
 }
 
 impl RobotLink for CellRobot {
+    async fn set_payload(&mut self, kg: f64) -> Result<(), DeviceError> {
+        match self {
+            CellRobot::Sim(s) => s.set_payload(kg).await,
+            CellRobot::Krl(k) => k.set_payload(kg).await,
+        }
+    }
+
     async fn joints(&mut self) -> Result<[f64; 6], DeviceError> {
         match self {
             CellRobot::Sim(s) => s.joints().await,
@@ -457,6 +468,7 @@ impl Cell {
             None if self.robot.driver == "sim" => None,
             k => Some(k.unwrap_or(0)),
         };
+        settings.payload_kg = opts.payload_kg;
         if self.robot.driver == "sim" {
             let (truth, artifact) = self.sim_truth()?;
             // Degrees straight into the physics: no radian round trip in the joints.
@@ -533,6 +545,7 @@ mod tests {
                 home_deg: Some(home),
                 accept_below_mm: Some(0.01),
                 placement: None,
+                payload_kg: None,
             }))
             .unwrap();
         assert!(conn.sim.is_some());

@@ -32,6 +32,12 @@ pub enum DeviceError {
         /// What was wrong.
         reason: String,
     },
+    /// The device cannot do what the campaign asks of it (nothing was sent).
+    #[error("{reason}")]
+    Unsupported {
+        /// What, and what to do instead.
+        reason: String,
+    },
     /// The robot refused a command (`TRICAL_ERR`).
     #[error("robot refused the command: {reason} (TRICAL_ERR {code})")]
     Refused {
@@ -68,6 +74,16 @@ pub trait RobotLink {
     async fn ptp(&mut self, q_deg: [f64; 6], vel_percent: u8) -> Result<(), DeviceError>;
     /// Move the TCP by `d_mm` in the tool frame (LIN_REL #TOOL); returns when settled.
     async fn move_tool(&mut self, d_mm: [f64; 3], vel_percent: u8) -> Result<(), DeviceError>;
+    /// The probe now carries `kg` (a plan with `--payloads`): a simulated cell changes its
+    /// robot's load; a real one cannot change weight disks by itself, so it refuses, and
+    /// such a plan is measured one payload per session (`trical measure --payload`).
+    async fn set_payload(&mut self, kg: f64) -> Result<(), DeviceError> {
+        Err(DeviceError::Unsupported {
+            reason: format!(
+                "this robot cannot put {kg} kg on the probe by itself: measure the plan one payload per session (--payload KG)"
+            ),
+        })
+    }
 }
 
 /// The three indicators, already mapped to the TCP frame (the cell's `axes`): the ball

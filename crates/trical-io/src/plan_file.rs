@@ -49,6 +49,38 @@ pub struct AccuracyRecord {
     pub exchanges: usize,
 }
 
+/// The accuracy predicted for a plan before it is measured (`trical plan`; docs/
+/// prediction.md): medians and 5–95 % bands over the Monte Carlo draws, mm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PredictedRecord {
+    /// Mean position error over the validation poses.
+    pub mean_mm: f64,
+    /// Max position error over them.
+    pub max_mm: f64,
+    /// 5–95 % band of the mean.
+    pub mean_band_mm: [f64; 2],
+    /// 5–95 % band of the max.
+    pub max_band_mm: [f64; 2],
+    /// Validation poses it is over.
+    pub n_validation: usize,
+    /// Which poses: "the plan's own poses" or the validation file.
+    pub over: String,
+}
+
+impl PredictedRecord {
+    /// The record of `p`, over the poses `over` names.
+    pub fn new(p: &trical_core::predict::Prediction, over: &str) -> PredictedRecord {
+        PredictedRecord {
+            mean_mm: p.mean_mm,
+            max_mm: p.max_mm,
+            mean_band_mm: [p.band.mean_lo, p.band.mean_hi],
+            max_band_mm: [p.band.max_lo, p.band.max_hi],
+            n_validation: p.n_validation,
+            over: over.into(),
+        }
+    }
+}
+
 /// One planned pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlannedPose {
@@ -58,6 +90,10 @@ pub struct PlannedPose {
     pub probe_deg: [f64; 6],
     /// The same orientation backed off along the approach axis, degrees.
     pub approach_deg: [f64; 6],
+    /// The payload to measure it with, kg (`trical plan --payloads`; absent: the
+    /// robot model's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload_kg: Option<f64>,
 }
 
 /// The file. Only `poses` is required: a plan made by another tool may carry none of
@@ -88,6 +124,9 @@ pub struct PlanFile {
     /// ([`crate::cell_time::estimated_cell_time_s`]; absent: not estimated).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_time_s: Option<f64>,
+    /// The accuracy predicted before measuring (absent: not predicted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predicted: Option<PredictedRecord>,
     /// The poses, in execution order.
     pub poses: Vec<PlannedPose>,
 }
@@ -102,6 +141,7 @@ impl PlanFile {
             observability: Some(p.observability),
             travel_s: p.travel_s,
             cell_time_s: None,
+            predicted: None,
             accuracy: p
                 .accuracy
                 .map(|(o1_variance, variance, exchanges)| AccuracyRecord {
@@ -116,6 +156,7 @@ impl PlanFile {
                     ball: *ball,
                     probe_deg: c.probe.map(f64::to_degrees),
                     approach_deg: c.approach.map(f64::to_degrees),
+                    payload_kg: c.payload_kg,
                 })
                 .collect(),
         }

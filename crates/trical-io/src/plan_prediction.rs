@@ -17,19 +17,23 @@ use crate::plan_file::PlanFile;
 /// KR6 R700 sixx): the default where no other is given (Python has no data folder).
 pub const THESIS_ERROR_MODEL: &str = include_str!("../../../data/sim/thesis-errors.toml");
 
-/// A design: (ball id, probe joints in rad) per planned pose.
-pub type Design = Vec<(u32, Joints)>;
+/// A design: (ball id, probe joints in rad, payload in kg or the model's) per planned
+/// pose.
+pub type Design = Vec<(u32, Joints, Option<f64>)>;
 
 /// The design of a plan computed in memory.
 pub fn plan_design(plan: &Plan) -> Design {
-    plan.poses.iter().map(|(b, c)| (*b, c.probe)).collect()
+    plan.poses
+        .iter()
+        .map(|(b, c)| (*b, c.probe, c.payload_kg))
+        .collect()
 }
 
 /// The design of a plan file (degrees in the file).
 pub fn file_design(file: &PlanFile) -> Design {
     file.poses
         .iter()
-        .map(|p| (p.ball, p.probe_deg.map(f64::to_radians)))
+        .map(|p| (p.ball, p.probe_deg.map(f64::to_radians), p.payload_kg))
         .collect()
 }
 
@@ -56,13 +60,13 @@ pub struct PlanPrediction {
 pub fn predict_plan(
     model: &RobotModel,
     artifact: &Artifact,
-    design: &[(u32, Joints)],
+    design: &[(u32, Joints, Option<f64>)],
     errors: &ErrorModel,
     validation_q: Option<&[Joints]>,
     tracker_head_mm: Option<[f64; 3]>,
     seed: u64,
 ) -> Result<PlanPrediction, CoreError> {
-    let design_q: Vec<Joints> = design.iter().map(|(_, q)| *q).collect();
+    let design_q: Vec<Joints> = design.iter().map(|(_, q, _)| *q).collect();
     let pool = validation_q.unwrap_or(&design_q);
     let noise = equivalent_noise(
         model,
@@ -75,11 +79,11 @@ pub fn predict_plan(
     )?;
     let balls: Vec<BallMeasurement> = design
         .iter()
-        .map(|(ball, q)| BallMeasurement {
+        .map(|(ball, q, payload_kg)| BallMeasurement {
             ball: *ball,
             q: *q,
             r: [0.0; 3],
-            payload_kg: None,
+            payload_kg: *payload_kg,
         })
         .collect();
     // σ only weights the (alike) rows here; the prediction's σ's are the noise's.

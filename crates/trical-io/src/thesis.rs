@@ -23,7 +23,7 @@ use std::sync::atomic::AtomicBool;
 
 use trical_core::collision::CollisionModel;
 use trical_core::detmax::DetmaxOptions;
-use trical_core::plan::{Plan, PlanOptions, plan, plan_for_accuracy};
+use trical_core::plan::{Objective, Plan, PlanOptions, plan_with_objective};
 use trical_core::plan_tracker::{ValidationOptions, tracker_plan, validation_poses};
 use trical_core::predict::Prediction;
 use trical_core::sim::equivalent::EquivalentNoise;
@@ -133,6 +133,13 @@ impl Levers {
         on.join("+")
     }
 
+    /// The campaign's settings under these levers (accept-residual centring or not).
+    pub fn campaign_settings(&self) -> CampaignSettings {
+        let mut settings = CampaignSettings::default();
+        settings.centering.accept_below_mm = self.accept_below_mm;
+        settings
+    }
+
     /// `model`, with every joint's transmission terms among its identified parameters
     /// when `on` (`RobotModel::with_harmonics_identified`): what the plan's O1 is over
     /// ([`Levers::plan_harmonics`]) and what the prediction linearises
@@ -170,6 +177,34 @@ pub struct ThesisOptions {
     pub placements: usize,
     /// The largest turn of those placements, degrees.
     pub placement_span_deg: f64,
+    /// A cell-time budget, s: the TriCal poses per ball become the most whose estimated
+    /// cell time fits it (`crate::cell_time::plan_within_budget`), `per_ball` the first
+    /// guess. None: `per_ball` as given.
+    pub budget_s: Option<f64>,
+    /// Two payloads of the probe, kg (with and without weight disks), DETMAX choosing
+    /// each pose's (`PlanOptions::payloads_kg`); None: the model's alone.
+    pub payloads_kg: Option<[f64; 2]>,
+}
+
+/// The thesis protocol's cell time, s: 80 poses × 30 s of auto-centring (§2.5), the
+/// budget trical's protocol is held to.
+pub const THESIS_BUDGET_S: f64 = 80.0 * THESIS_CENTRING_S;
+
+impl ThesisOptions {
+    /// trical's TriCal protocol for `seed`: every lever ([`Levers::TRICAL`]), the artifact
+    /// at two more placements turned ±30° about axis 1, and as many poses per ball as
+    /// the thesis protocol's cell time ([`THESIS_BUDGET_S`]) holds.
+    pub fn trical(seed: u64) -> ThesisOptions {
+        ThesisOptions {
+            seed,
+            levers: Levers::TRICAL,
+            placements: 2,
+            placement_span_deg: 30.0,
+            per_ball: 7,
+            budget_s: Some(THESIS_BUDGET_S),
+            ..ThesisOptions::default()
+        }
+    }
 }
 
 pub use crate::cell_time::PLACEMENT_MOVE_S;
@@ -187,6 +222,8 @@ impl Default for ThesisOptions {
             prediction_draws: 400,
             placements: 0,
             placement_span_deg: 60.0,
+            budget_s: None,
+            payloads_kg: None,
         }
     }
 }
@@ -503,38 +540,48 @@ pub fn plan_and_predict(
     validation: &[Joints],
     o: &ThesisOptions,
 ) -> Result<(Plan, Prediction, EquivalentNoise), ThesisError> {
-    let mut po = PlanOptions {
-        pool_orientations: o.plan_pool,
-        per_ball: o.per_ball,
-        ..PlanOptions::default()
-    };
-    po.detmax.seed = o.seed;
     let nominal = Levers::with_harmonics(&cell.nominal, o.levers.plan_harmonics);
-    let p = if o.levers.plan_accuracy {
-        let like = validation_pool(
+    let like = if o.levers.plan_accuracy {
+        Some(validation_pool(
             cell,
             &ThesisOptions {
                 seed: o.seed ^ ACCURACY_POOL_SEED,
                 ..*o
             },
-        )?;
-        plan_for_accuracy(
-            &nominal,
-            &cell.artifact,
-            &cell.collision,
-            &po,
-            &like,
-            &mut |_, _, _| {},
-        )
+        )?)
     } else {
-        plan(
+        None
+    };
+    let mut plan_with = |per_ball: usize| {
+        let mut po = PlanOptions {
+            pool_orientations: o.plan_pool,
+            per_ball,
+            payloads_kg: o.payloads_kg.map_or_else(Vec::new, |p| p.to_vec()),
+            ..PlanOptions::default()
+        };
+        po.detmax.seed = o.seed;
+        plan_with_objective(
             &nominal,
             &cell.artifact,
             &cell.collision,
             &po,
+            if like.is_some() {
+                Objective::Accuracy
+            } else {
+                Objective::O1
+            },
+            like.as_deref(),
             &mut |_, _, _| {},
         )
-    }
+    };
+    let p = crate::cell_time::plan_per_ball_or_budget(
+        o.budget_s,
+        o.per_ball,
+        &cell.nominal,
+        &cell.artifact,
+        &o.levers.campaign_settings(),
+        &mut plan_with,
+    )
     .map_err(core("plan"))?;
     // Linearised at the truth's calibration model: the simulation knows it (a user's
     // `trical plan` linearises at the nominal model).
@@ -552,8 +599,9 @@ pub fn plan_and_predict(
     Ok((p, predicted, noise))
 }
 
-/// The whole protocol, its files in `out_dir` (plan.json, measurements.csv, the session
-/// trace, campaign.json, calibrated.toml, tracker-calibrated.toml, validation-points.csv).
+/// The whole protocol, its files in `out_dir` (plan.json, artifact.toml, measurements.csv,
+/// the session trace, campaign.json, calibrated.toml, tracker-calibrated.toml,
+/// validation-points.csv).
 pub fn run(
     cell: &ThesisCell,
     o: &ThesisOptions,
@@ -581,13 +629,18 @@ pub fn run(
     let (p, predicted, noise) = plan_and_predict(cell, &val_q, o)?;
     let plan_file = PlanFile::new(&cell.nominal.name, &p);
     plan_file.write(&out_dir.join("plan.json"))?;
+    // The artifact as measured (its placements): what `trical identify --artifact` needs
+    // to read measurements.csv again.
+    crate::write_atomic(
+        &out_dir.join("artifact.toml"),
+        cell.artifact.to_toml_string().as_bytes(),
+    )?;
     let home = plan_file
         .poses
         .first()
         .map_or(trical_core::sim::physics::HOME_DEG, |q| q.approach_deg);
     let sim = SimCell::with_physics(cell.physics(o.seed, home, 0.0));
-    let mut settings = CampaignSettings::default();
-    settings.centering.accept_below_mm = o.levers.accept_below_mm;
+    let settings = o.levers.campaign_settings();
     let summary = measure(cell, &plan_file, &sim, &settings, out_dir, progress)?;
     let measurements = crate::measurements::read_ball_csv(&summary.csv)?;
     let cal = calibration::calibrate_data(
@@ -613,10 +666,14 @@ pub fn run(
         &out_dir.join("calibrated.toml"),
         Some(&out_dir.join("report.json")),
     )?;
-    let cell_time_s = sim.motion_seconds() + o.placements as f64 * PLACEMENT_MOVE_S;
+    let cell_time_s =
+        sim.motion_seconds() + crate::cell_time::operator_time_s(&plan_file, &cell.artifact);
     // The validation continues on the robot the campaign left; a cell whose state was
     // lost is no reason to make up another robot.
     let mut physics = sim.physics().ok_or(ThesisError::CellLost)?;
+    // The tracker measures the robot with its own payload (the model's), whatever the
+    // campaign's last payload was.
+    physics.set_payload_mass(cell.truth.payload.mass_kg);
     // The warm-up follows the thesis' wall time (30 s per pose), not the motion time.
     physics.advance_clock(thesis_campaign_s(cell, o) - physics.motion_seconds());
     let points = measure_with_tracker(

@@ -293,8 +293,10 @@ fn plan_corpus() -> Vec<Vec<u8>> {
         ball,
         probe_deg: [k, -90.0 + k, 90.0, 0.5, 30.0, -k],
         approach_deg: [k, -88.0 + k, 87.5, 0.5, 31.0, -k],
+        payload_kg: (ball == 2).then_some(1.3),
     };
     let plan = PlanFile {
+        predicted: None,
         robot: "KUKA KR6 R700 sixx".into(),
         pool_size: 9120,
         rejected: trical_io::plan_file::Rejected {

@@ -3,7 +3,7 @@
 //! thesis): the laser-tracker row the error model was fitted on, for seeds the fit never
 //! saw, and the accuracy prediction against what the simulated campaigns then achieve.
 
-use trical_io::thesis::{Levers, ThesisCell, ThesisOptions, ThesisTexts, run, tracker_protocol};
+use trical_io::thesis::{ThesisCell, ThesisOptions, ThesisTexts, run, tracker_protocol};
 
 fn data(rel: &str) -> String {
     std::fs::read_to_string(format!("{}/../../data/{rel}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -118,17 +118,28 @@ fn tricals_protocol_matches_the_tracker_in_less_cell_time_than_the_thesis_protoc
     let c = cell();
     let (mut ratios, mut predicted, mut achieved) = (Vec::new(), Vec::new(), Vec::new());
     for seed in [21u64, 22] {
-        let at = |levers| {
+        let at = |o: ThesisOptions| {
             let out = tempfile::tempdir().unwrap();
-            let o = ThesisOptions {
-                seed,
-                levers,
-                ..ThesisOptions::default()
-            };
             run(&c, &o, out.path(), &mut |_| {}).unwrap()
         };
-        let (thesis, trical) = (at(Levers::default()), at(Levers::TRICAL));
-        assert_eq!(trical.measurements.len(), thesis.measurements.len());
+        let thesis = at(ThesisOptions {
+            seed,
+            ..ThesisOptions::default()
+        });
+        let trical = at(ThesisOptions::trical(seed));
+        // The thesis' auto-centring "lasts 30 seconds on the average" (§2.5): the
+        // simulated cell's time of a centring cycle reproduces it.
+        let cycle = trical_core::sim::physics::PhysicsOptions::default();
+        let centring_s = thesis.centering_moves as f64 * (cycle.centring_cycle_s + cycle.settle_s)
+            / thesis.measurements.len() as f64;
+        assert!(
+            (centring_s - 30.0).abs() < 3.0,
+            "seed {seed}: {centring_s:.1} s of centring a pose"
+        );
+        assert!(
+            trical.measurements.len() > thesis.measurements.len(),
+            "seed {seed}: the saved time buys more poses"
+        );
         assert!(
             trical.cell_time_s <= thesis.cell_time_s,
             "seed {seed}: {} s vs the thesis protocol's {} s",
@@ -153,7 +164,10 @@ fn tricals_protocol_matches_the_tracker_in_less_cell_time_than_the_thesis_protoc
         predicted.push(trical.predicted.mean_mm);
         achieved.push(trical.trical_stats.mean);
     }
-    assert!(mean(&ratios) <= 1.1, "TriCal/tracker {ratios:?}");
+    assert!(
+        ratios.iter().all(|r| *r <= 1.1),
+        "TriCal/tracker {ratios:?}"
+    );
     let (p, a) = (mean(&predicted), mean(&achieved));
     assert!(
         (p - a).abs() <= 0.25 * a,
@@ -162,23 +176,19 @@ fn tricals_protocol_matches_the_tracker_in_less_cell_time_than_the_thesis_protoc
 }
 
 #[test]
-fn two_turned_placements_bring_tricals_protocol_within_1_1_of_the_tracker() {
-    // Issue 15's bound, on the held-out seed where trical's one-placement protocol is
-    // worst (40: 1.27×, BENCHMARKS.md) and on seed 4 (1.14×). The artifact turned ±30°
-    // about axis 1, 7 poses per ball of each of the 3 placements (84 poses).
+fn tricals_protocol_is_within_1_1_of_the_tracker_where_one_placement_was_not() {
+    // Issue 15's bound, on the held-out seed where a one-placement protocol is worst (40:
+    // 1.27×, BENCHMARKS.md) and on seed 4 (1.14×). trical's protocol turns the artifact
+    // ±30° about axis 1 and plans as many poses as the thesis protocol's 40 min hold
+    // (7 per ball of each of the 3 placements, 84 poses).
     let c = cell();
     for seed in [40u64, 4] {
         let out = tempfile::tempdir().unwrap();
-        let o = ThesisOptions {
-            seed,
-            levers: Levers::TRICAL,
-            per_ball: 7,
-            placements: 2,
-            placement_span_deg: 30.0,
-            ..ThesisOptions::default()
-        };
+        let o = ThesisOptions::trical(seed);
         let r = run(&c, &o, out.path(), &mut |_| {}).unwrap();
         assert_eq!(r.measurements.len(), 84);
+        let budget = o.budget_s.unwrap();
+        assert!(r.cell_time_s <= budget, "seed {seed}: {} s", r.cell_time_s);
         let on = |k: usize| {
             r.measurements
                 .iter()

@@ -342,11 +342,14 @@ impl Plan {
 /// `[identify]` parameters (`starts` starts, `seed`); an execution order with short travel.
 /// Approach poses are backed off `clearance_mm` along the approach axis.
 /// `objective="accuracy"` then exchanges the poses to minimise the mean predicted
-/// position variance over `validation_q_deg` ((N, 6), degrees; required with it). Runs
-/// without the GIL.
+/// position variance over `validation_q_deg` ((N, 6), degrees; required with it).
+/// `budget_min`: as many poses per ball as that much cell time holds (`per_ball` the
+/// first guess; `trical plan --budget-min`). `payloads_kg`: the payloads the probe may
+/// carry; each pose gets one (`trical plan --payloads`). Runs without the GIL.
 #[pyfunction(name = "plan")]
 #[pyo3(signature = (robot, artifact, cell, *, per_ball=20, pool=4000, seed=0, starts=4,
-    clearance_mm=30.0, harmonics=false, objective="o1", validation_q_deg=None))]
+    clearance_mm=30.0, harmonics=false, objective="o1", validation_q_deg=None,
+    budget_min=None, payloads_kg=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan_py(
     py: Python<'_>,
@@ -361,6 +364,8 @@ pub fn plan_py(
     harmonics: bool,
     objective: &str,
     validation_q_deg: Option<crate::robot::ArrayIn<'_>>,
+    budget_min: Option<f64>,
+    payloads_kg: Option<Vec<f64>>,
 ) -> PyResult<Plan> {
     let objective =
         trical_core::plan::Objective::parse(objective).map_err(crate::errors::arg_err)?;
@@ -383,28 +388,39 @@ pub fn plan_py(
             "clearance_mm: {clearance_mm} is not a finite distance ≥ 0 in mm"
         )));
     }
-    let mut opts = PlanOptions {
-        pool_orientations: pool,
-        per_ball,
-        approach_clearance_mm: clearance_mm,
-        ..PlanOptions::default()
-    };
-    opts.detmax.seed = seed;
-    opts.detmax.starts = starts;
     let (model, art) = (robot.get().model(), artifact.get().inner());
     // `harmonics`: plan for `identify(harmonics=True)`, as `trical plan --harmonics`.
     let planned = harmonics.then(|| model.with_harmonics_identified());
     let model = planned.as_ref().unwrap_or(model);
     let file = py
         .detach(|| {
-            plan_with_objective(
+            let mut plan_with = |per_ball: usize| {
+                let mut opts = PlanOptions {
+                    pool_orientations: pool,
+                    per_ball,
+                    approach_clearance_mm: clearance_mm,
+                    payloads_kg: payloads_kg.clone().unwrap_or_default(),
+                    ..PlanOptions::default()
+                };
+                opts.detmax.seed = seed;
+                opts.detmax.starts = starts;
+                plan_with_objective(
+                    model,
+                    art,
+                    &collision,
+                    &opts,
+                    objective,
+                    validation.as_deref(),
+                    &mut |_, _, _| {},
+                )
+            };
+            trical_io::cell_time::plan_per_ball_or_budget(
+                budget_min.map(|m| m * 60.0),
+                per_ball,
                 model,
                 art,
-                &collision,
-                &opts,
-                objective,
-                validation.as_deref(),
-                &mut |_, _, _| {},
+                &settings,
+                &mut plan_with,
             )
             .map(|p| PlanFile::new(&model.name, &p).with_cell_time(model, art, &settings))
         })

@@ -42,6 +42,16 @@ pub const HOME_DEG: [f64; 6] = [0.0, -90.0, 90.0, 0.0, 45.0, 0.0];
 /// Axis speed assumed when the model gives none, deg/s (a slow, safe figure).
 pub const DEFAULT_SPEED_DEG_S: f64 = 100.0;
 
+/// Cell time of one centring cycle beyond its motion and settle, s: sending the relative
+/// move through the controller, its start and exact stop, and the indicators' dwell
+/// before the PC reads them. The thesis gives the whole auto-centring as "30 seconds on
+/// the average" (§2.5); its simulated protocol takes 3.5 cycles per pose (`trical demo
+/// --thesis`, seeds 1–5: 286, 289, 264, 289, 274 moves for 80 poses), each with about
+/// 0.35 s of motion and settle, so a cycle costs 30 / 3.5 − 0.35 ≈ 8 s. It is charged in
+/// the simulated cell's clock (the thermal warm-up runs on it) and in the plan's
+/// cell-time estimate alike.
+pub const CENTRING_CYCLE_S: f64 = 8.0;
+
 /// Settings of the physics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhysicsOptions {
@@ -56,6 +66,10 @@ pub struct PhysicsOptions {
     pub unmodelled: Unmodelled,
     /// Settle time after each motion, s (robot time).
     pub settle_s: f64,
+    /// Cell time of a relative tool move (a centring cycle) beyond its motion and settle,
+    /// s: the controller's round trip for the move and the indicators' dwell before they
+    /// are read ([`CENTRING_CYCLE_S`]).
+    pub centring_cycle_s: f64,
     /// Half-width of the uniform motion jitter, degrees per joint (default 0: the arm
     /// ends exactly at the target; the encoders' error is the repeatability).
     pub jitter_deg: f64,
@@ -72,6 +86,7 @@ impl Default for PhysicsOptions {
             probe: ProbeModel::default(),
             unmodelled: Unmodelled::NONE,
             settle_s: 0.3,
+            centring_cycle_s: CENTRING_CYCLE_S,
             jitter_deg: 0.0,
             start_s: 0.0,
         }
@@ -271,7 +286,9 @@ impl CellPhysics {
         if !chain.within_limits(&q) {
             return Err(MotionRefused::JointLimit);
         }
-        Ok(self.finish(q.map(f64::to_degrees), vel_percent))
+        let m = self.finish(q.map(f64::to_degrees), vel_percent);
+        self.motion_s += self.opts.centring_cycle_s.max(0.0);
+        Ok(m)
     }
 
     /// Execute an accepted motion: time it, jitter it, settle with a fresh encoder error.
@@ -388,6 +405,11 @@ impl CellPhysics {
         if self.opts.repeatability_deg == 0.0 {
             self.reported = self.actual;
         }
+    }
+
+    /// The probe now carries `kg` ([`TrueRobot::set_payload_mass`]).
+    pub fn set_payload_mass(&mut self, kg: f64) {
+        self.truth.set_payload_mass(kg);
     }
 
     /// Let `seconds` of robot time pass without motion (the warm-up goes on): a cell
@@ -551,6 +573,23 @@ mod tests {
         let far = Frame::translation(1e5, 0.0, 0.0);
         assert_eq!(p.move_tool(&far, 10).unwrap_err().code(), 1);
         assert_eq!(p.motions(), 0);
+    }
+
+    #[test]
+    fn a_tool_move_costs_its_motion_settle_and_centring_cycle_a_ptp_no_cycle() {
+        let m = thesis();
+        let mut p = CellPhysics::new(&m, None, HOME, PhysicsOptions::default());
+        let step = p.move_tool(&Frame::translation(0.5, 0.0, 0.0), 10).unwrap();
+        let after_tool = p.motion_seconds();
+        assert!(
+            (after_tool - (step.seconds + 0.3 + CENTRING_CYCLE_S)).abs() < 1e-12,
+            "{after_tool}"
+        );
+        let mut t = HOME;
+        t[0] += 10.0;
+        let ptp = p.move_ptp(t, 50).unwrap();
+        let d = p.motion_seconds() - after_tool;
+        assert!((d - (ptp.seconds + 0.3)).abs() < 1e-12, "{d}");
     }
 
     #[test]

@@ -146,6 +146,14 @@ impl TrueRobot {
         &self.chain
     }
 
+    /// The payload's mass is now `kg` (weight disks put on or taken off the probe; its
+    /// centre of mass stays): the gravity torques, so compliance and bending, follow.
+    pub fn set_payload_mass(&mut self, kg: f64) {
+        if kg.is_finite() && kg >= 0.0 {
+            self.chain.payload_mass = kg;
+        }
+    }
+
     /// The lost-motion offsets (output − motor, rad) after the motors moved from `from`
     /// (with offsets `play`) to `to` (rad). A joint holding more than [`PRELOAD_NM`]
     /// against gravity sits on its loaded flank, `−h·sign(τ)` (h: half the lost motion).

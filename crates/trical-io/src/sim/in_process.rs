@@ -129,6 +129,14 @@ impl SimCell {
 }
 
 impl RobotLink for SimCell {
+    async fn set_payload(&mut self, kg: f64) -> Result<(), DeviceError> {
+        self.with(|s| {
+            s.call()?;
+            s.physics.set_payload_mass(kg);
+            Ok(())
+        })?
+    }
+
     async fn joints(&mut self) -> Result<[f64; 6], DeviceError> {
         self.with(|s| {
             s.call()?;

@@ -31,19 +31,27 @@ pub fn small_plan_on(
     per_ball: usize,
     pool: usize,
 ) -> (RobotModel, RobotModel, Artifact, PlanFile) {
-    let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
-    let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
-    let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
     let o = PlanOptions {
         pool_orientations: pool,
         per_ball,
         ..PlanOptions::default()
     };
+    small_plan_with(art, &o)
+}
+
+/// [`small_plan_on`] with the plan options `o` (e.g. payloads).
+pub fn small_plan_with(
+    art: Artifact,
+    o: &PlanOptions,
+) -> (RobotModel, RobotModel, Artifact, PlanFile) {
+    let nominal = trical_io::read_robot(&data("robots/kr6-r700-sixx.toml")).unwrap();
+    let truth = trical_io::read_robot(&data("robots/kr6-r700-sixx-thesis.toml")).unwrap();
+    let cell = Cell::read(&data("cells/thesis-cell.toml")).unwrap();
     let p = plan(
         &nominal,
         &art,
         cell.collision().unwrap(),
-        &o,
+        o,
         &mut |_, _, _| {},
     )
     .unwrap();
