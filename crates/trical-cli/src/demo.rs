@@ -416,7 +416,7 @@ fn measure_step(
     bar.finish_and_clear();
     let motion_s = sim_cell.motion_seconds();
     log::info!(
-        "measured {} poses, {} centring moves ({motion_s:.0} s of simulated motion)",
+        "measured {} poses, {} centring moves ({motion_s:.0} s of simulated cell time)",
         summary.measured,
         summary.centering_moves,
     );
