@@ -3,9 +3,11 @@
 //! program velocity, plus the settle after each motion) applied to the plan's PTPs —
 //! travel to each approach pose, in to the probe pose, out again — plus the centring
 //! cycles a pose takes (each [`trical_core::sim::physics::CENTRING_CYCLE_S`] beyond its
-//! settle: about 30 s a pose with full centring, as the thesis measured) and the operator's trips to move the artifact between its
-//! placements. It is what `trical plan` writes as `cell_time_s` and the simulated
-//! campaign's `cell_time_s` checks it (`tests/cell_time.rs`).
+//! settle: about 30 s a pose with full centring, as the thesis measured) and the
+//! operator's trips to move the artifact between its placements and to change the
+//! probe's payload. It is what `trical plan` writes as `cell_time_s` and the simulated
+//! campaign's clock checks it (`tests/cell_time.rs`); [`plan_within_budget`] plans to a
+//! cell-time budget with it.
 
 use trical_core::plan::Plan;
 use trical_core::sim::physics::{PhysicsOptions, axis_speeds_deg_s, motion_time};
@@ -114,8 +116,8 @@ pub const MAX_BUDGET_PER_BALL: usize = 200;
 
 /// A plan that fills `budget_s` of cell time: the most poses per ball (at most
 /// [`MAX_BUDGET_PER_BALL`]) whose [`estimated_cell_time_s`] with its
-/// [`cell_time_margin_s`] fits it. `plan_with(k)` plans
-/// `k` poses per ball (any objective); it is called a few times: at `first_guess` (or the
+/// [`cell_time_margin_s`] fits it. `plan_with(k)` plans `k` poses per ball (any
+/// objective); it is called a few times: at `first_guess` (or the
 /// fewest above it the planner accepts: enough equations for the parameters), then at
 /// the count that plan's time per pose predicts, then one step at a time until the
 /// boundary is found. The plan and its per-ball count; a budget that cannot hold the
