@@ -63,6 +63,46 @@ pub struct PlanOptions {
 /// The most payloads a plan may use.
 pub const MAX_PAYLOADS: usize = 4;
 
+impl PlanOptions {
+    /// Refuse, by field, what no plan can be made with: counts of 0 or beyond the pool's
+    /// bound, a clearance that is not a finite distance ≥ 0, more than [`MAX_PAYLOADS`]
+    /// payloads, a repeated one or one that is not a finite mass. [`plan`] calls it
+    /// first, so every front end refuses the same values before any work.
+    pub fn validate(&self) -> Result<()> {
+        check_counts(&[
+            ("per_ball", self.per_ball),
+            ("pool_orientations", self.pool_orientations),
+            ("starts", self.detmax.starts),
+        ])?;
+        if !(self.approach_clearance_mm.is_finite() && self.approach_clearance_mm >= 0.0) {
+            return Err(CoreError::InvalidOption {
+                name: "approach_clearance_mm".into(),
+                reason: format!(
+                    "{} is not a finite distance ≥ 0 in mm",
+                    self.approach_clearance_mm
+                ),
+            });
+        }
+        let bad = |reason: String| CoreError::InvalidOption {
+            name: "payloads".into(),
+            reason,
+        };
+        let p = &self.payloads_kg;
+        if p.len() > MAX_PAYLOADS {
+            return Err(bad(format!("{} payloads; at most {MAX_PAYLOADS}", p.len())));
+        }
+        for (i, kg) in p.iter().enumerate() {
+            if !(kg.is_finite() && (0.0..=crate::model::MAX_MASS_KG).contains(kg)) {
+                return Err(bad(format!("{kg} kg is not a mass in [0, 1e5] kg")));
+            }
+            if p[..i].contains(kg) {
+                return Err(bad(format!("{kg} kg is given twice")));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for PlanOptions {
     fn default() -> Self {
         Self {
@@ -566,13 +606,13 @@ fn plan_for(
     validation: Option<&[Joints]>,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Plan> {
-    check_counts(&[("per_ball", o.per_ball)])?;
+    o.validate()?;
     let (cands, rejected) =
         generate_pool(model, artifact, cell, o, &mut |d, t| progress("pool", d, t))?;
     let params = model.identified_parameters();
     let balls = artifact.placed_balls();
     let groups = balls.len();
-    let cands = with_payloads(cands, &o.payloads_kg)?;
+    let cands = with_payloads(cands, &o.payloads_kg);
     let (pool, scale) = pool_blocks_scaled(model, &cands, &params, groups);
     let quota = vec![o.per_ball; groups];
     let mut sel = detmax::detmax(&pool, &quota, &o.detmax, &mut |d, t| {
@@ -663,32 +703,13 @@ pub fn observability_at(
     observability_of(&pool, &sel)
 }
 
-/// `cands` once per payload of `payloads_kg` (unchanged when it is empty); refused by name
-/// when there are more than [`MAX_PAYLOADS`], a repeat, or a mass that is not finite in
-/// [0, `MAX_MASS_KG`].
-fn with_payloads(cands: Vec<Candidate>, payloads_kg: &[f64]) -> Result<Vec<Candidate>> {
-    let bad = |reason: String| CoreError::InvalidOption {
-        name: "payloads".into(),
-        reason,
-    };
-    if payloads_kg.len() > MAX_PAYLOADS {
-        return Err(bad(format!(
-            "{} payloads; at most {MAX_PAYLOADS}",
-            payloads_kg.len()
-        )));
-    }
-    for (i, p) in payloads_kg.iter().enumerate() {
-        if !(p.is_finite() && (0.0..=crate::model::MAX_MASS_KG).contains(p)) {
-            return Err(bad(format!("{p} kg is not a mass in [0, 1e5] kg")));
-        }
-        if payloads_kg[..i].contains(p) {
-            return Err(bad(format!("{p} kg is given twice")));
-        }
-    }
+/// `cands` once per payload of `payloads_kg` (unchanged when it is empty; checked by
+/// [`PlanOptions::validate`]).
+fn with_payloads(cands: Vec<Candidate>, payloads_kg: &[f64]) -> Vec<Candidate> {
     if payloads_kg.is_empty() {
-        return Ok(cands);
+        return cands;
     }
-    Ok(payloads_kg
+    payloads_kg
         .iter()
         .flat_map(|p| {
             cands.iter().map(move |c| Candidate {
@@ -696,7 +717,7 @@ fn with_payloads(cands: Vec<Candidate>, payloads_kg: &[f64]) -> Result<Vec<Candi
                 ..*c
             })
         })
-        .collect())
+        .collect()
 }
 
 /// The scaled blocks ([`pool_blocks`]) of the TCP point at joint sets `qs` (rad), one

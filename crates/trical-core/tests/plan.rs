@@ -261,3 +261,40 @@ fn payloads_give_every_pose_one_of_them_in_one_run_each_and_bad_ones_are_refused
         assert!(e.contains("payloads") && e.contains(what), "{bad:?}: {e}");
     }
 }
+
+#[test]
+fn plan_options_are_refused_by_field_before_any_work() {
+    let model = common::nominal();
+    let (art, cell) = (artifact(), cell());
+    let with = |f: &dyn Fn(&mut PlanOptions)| {
+        let mut o = PlanOptions::default();
+        f(&mut o);
+        o
+    };
+    for (o, field) in [
+        (with(&|o| o.per_ball = 0), "per_ball"),
+        (with(&|o| o.pool_orientations = 0), "pool_orientations"),
+        (with(&|o| o.detmax.starts = 0), "starts"),
+        (
+            with(&|o| o.approach_clearance_mm = -1.0),
+            "approach_clearance_mm",
+        ),
+        (
+            with(&|o| o.approach_clearance_mm = f64::NAN),
+            "approach_clearance_mm",
+        ),
+        (
+            with(&|o| o.approach_clearance_mm = f64::INFINITY),
+            "approach_clearance_mm",
+        ),
+    ] {
+        assert!(o.validate().is_err(), "{field}");
+        let mut progressed = false;
+        let e = plan::plan(&model, &art, &cell, &o, &mut |_, _, _| progressed = true)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field), "{field}: {e}");
+        assert!(!progressed, "{field}: refused only after the pool");
+    }
+    assert!(PlanOptions::default().validate().is_ok());
+}

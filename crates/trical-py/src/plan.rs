@@ -378,16 +378,8 @@ pub fn plan_py(
         .map_err(crate::simcell::cell_err)?
         .clone();
     let settings = cell_file.campaign_settings(None);
-    for (what, v) in [("per_ball", per_ball), ("pool", pool), ("starts", starts)] {
-        if v == 0 {
-            return Err(PyValueError::new_err(format!("{what}: must be at least 1")));
-        }
-    }
-    if !(clearance_mm.is_finite() && clearance_mm >= 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "clearance_mm: {clearance_mm} is not a finite distance ≥ 0 in mm"
-        )));
-    }
+    // Counts, clearance and payloads are checked by `PlanOptions::validate` (core), as
+    // for `trical plan`.
     let (model, art) = (robot.get().model(), artifact.get().inner());
     // `harmonics`: plan for `identify(harmonics=True)`, as `trical plan --harmonics`.
     let planned = harmonics.then(|| model.with_harmonics_identified());
