@@ -600,6 +600,7 @@ def identify(
     harmonics: bool = False,
     cv_folds: int = 5,
     cv_backward: bool = False,
+    robust: float | None = None,
 ) -> IdentifyResult:
     """Identify the parameters of ``robot`` (the starting model, e.g. the nominal one)
     from TriCal ball ``measurements`` on ``artifact`` and/or tracker ``points``:
@@ -632,6 +633,9 @@ def identify(
     :param cv_folds: folds of that cross-validation (at least 2).
     :param cv_backward: then drop single (joint, order) pairs while that lowers the
         cross-validated error (off by default: on ball data it validated worse).
+    :param robust: a robust loss against the odd bad centring: Huber weights beyond this
+        many robust σ's of the residual norms (e.g. ``3.0``), iteratively reweighted
+        (``trical identify --robust``); ``None``: least squares.
     :raises TypeError: no measurements at all, or ball measurements without an artifact.
     :raises ValueError: a parameter listed twice.
     :raises ModelError: an unknown parameter name.

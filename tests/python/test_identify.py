@@ -384,3 +384,27 @@ def test_one_ball_and_eleven_poses_are_refused_naming_the_base(
     assert "rank-deficient" in str(e.value)
     res = trical.identify(nominal, one, meas, truncate=True)
     assert any("base_y" in d for d in res.truncated)
+
+
+def test_a_robust_loss_gives_a_bad_centring_no_say(
+    nominal: trical.Robot, artifact: trical.Artifact, meas80: trical.Measurements,
+    tables_path: Path,
+) -> None:
+    # One of the 80 noise-free poses logged 0.5 mm off (a dirty ball, a slipped plunger):
+    # least squares spreads it into the parameters; Huber weights (robust=3) all but
+    # ignore it, so Table 5.1 comes back far closer.
+    r = meas80.r_mm.copy()
+    r[17, 0] += 0.5
+    bad = trical.Measurements.from_arrays(meas80.ball, meas80.q_deg, r)
+    table = table_5_1(tables_path)
+
+    def worst(res: trical.IdentifyResult) -> float:
+        return max(abs(got - table[n]) for n, got in zip(res.names, res.identified)
+                   if not n.startswith("c"))
+
+    ls = trical.identify(nominal, artifact, bad)
+    robust = trical.identify(nominal, artifact, bad, robust=3.0)
+    assert worst(robust) < 0.2 * worst(ls), (worst(robust), worst(ls))
+    for k in (0.0, -1.0, math.nan):
+        with pytest.raises(trical.IdentificationError, match="robust"):
+            trical.identify(nominal, artifact, meas80, robust=k)

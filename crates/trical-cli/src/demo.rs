@@ -134,6 +134,8 @@ pub enum LeverArg {
     Accept,
     /// After O1, plan for the mean predicted error over validation-like poses.
     Accuracy,
+    /// Identify with Huber weights (a robust loss against the odd bad centring).
+    Robust,
 }
 
 /// The largest turn of `--placements` when not given, degrees.
@@ -190,6 +192,7 @@ impl DemoArgs {
                 .contains(&LeverArg::Accept)
                 .then_some(trical_io::thesis::TRICAL_ACCEPT_BELOW_MM),
             plan_accuracy: on.contains(&LeverArg::Accuracy),
+            robust: on.contains(&LeverArg::Robust),
         }
     }
 }

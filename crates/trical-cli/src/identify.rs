@@ -104,6 +104,10 @@ pub struct Settings {
     /// (off by default: on ball data it validated worse, BENCHMARKS.md).
     #[arg(long, requires = "harmonics")]
     cv_backward: bool,
+    /// A robust loss against the odd bad centring: Huber weights beyond K robust σ's of
+    /// the residual norms (iteratively reweighted; docs/formats.md).
+    #[arg(long, value_name = "K", num_args = 0..=1, default_missing_value = "3")]
+    robust: Option<f64>,
 }
 
 impl Settings {
@@ -130,6 +134,7 @@ impl Settings {
                 backward: self.cv_backward,
                 ..CvOptions::default()
             }),
+            robust_k: self.robust,
         })
     }
 }

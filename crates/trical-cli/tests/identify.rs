@@ -92,6 +92,20 @@ fn simulated_measurements_identify_to_table_5_1_and_the_output_loads_again() {
     // The calibrated file is a model like any other: FK runs on it.
     let (code, _, err) = trical(&["fk", "--robot", s(&cal), "--q", "0,-90,90,0,30,0", "--json"]);
     assert_eq!(code, 0, "{err}");
+    // `--robust` (Huber weights, K = 3 by default) on the same clean data: Table 5.1 again;
+    // a threshold that is not a finite positive number is refused by name.
+    let (code, out, err) = identify_balls(&m, &cal, &["--robust", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let robust: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for p in robust["parameters"].as_array().unwrap() {
+        let name = p["name"].as_str().unwrap();
+        let got = p["identified"].as_f64().unwrap();
+        assert!((got - table_5_1(name)).abs() < 1e-6, "robust {name}: {got}");
+    }
+    let (code, _, err) = identify_balls(&m, &dir.path().join("no.toml"), &["--robust", "0"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("robust"), "{err}");
+    assert!(!dir.path().join("no.toml").exists());
 }
 
 #[test]

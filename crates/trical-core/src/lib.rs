@@ -24,6 +24,7 @@ pub mod params;
 pub mod plan;
 pub mod plan_tracker;
 pub mod predict;
+pub mod robust;
 pub mod serial_chain;
 pub mod sim;
 pub mod term_selection;

@@ -52,6 +52,9 @@ pub struct Settings {
     /// Add the joints' transmission-error terms that cross-validation accepts
     /// (`trical_core::term_selection`) to the parameters; None: identify them as given.
     pub harmonics: Option<CvOptions>,
+    /// Identify with Huber weights of this threshold in robust σ's
+    /// (`trical_core::robust`); None: least squares.
+    pub robust_k: Option<f64>,
 }
 
 impl Default for Settings {
@@ -62,6 +65,7 @@ impl Default for Settings {
             parameters: None,
             options: IdentifyOptions::default(),
             harmonics: None,
+            robust_k: None,
         }
     }
 }
@@ -251,7 +255,13 @@ pub fn calibrate_data(data: &Data<'_>, s: &Settings) -> Result<Calibration, Cali
         }
         None => None,
     };
-    let identification = identify(data.nominal, &obs, &params, &s.options)?;
+    let identification = match s.robust_k {
+        Some(k) => {
+            trical_core::robust::identify_robust(data.nominal, &obs, &params, &s.options, k)?
+                .identification
+        }
+        None => identify(data.nominal, &obs, &params, &s.options)?,
+    };
     let mut report = Report::new(&identification, &obs);
     report.harmonics = selection.as_ref().map(SelectionReport::new);
     Ok(Calibration {

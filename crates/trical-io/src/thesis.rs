@@ -90,6 +90,9 @@ pub struct Levers {
     /// minimise the mean predicted variance over validation-like poses — another draw of
     /// the validation pool (seed `seed ^ ACCURACY_POOL_SEED`), never the poses scored.
     pub plan_accuracy: bool,
+    /// Identify with Huber weights (`trical_core::robust`, threshold
+    /// `DEFAULT_HUBER_K` robust σ's) against the odd bad centring.
+    pub robust: bool,
 }
 
 /// Mixed into the seed of the validation-like poses the accuracy objective plans for.
@@ -106,6 +109,7 @@ impl Levers {
         identify_harmonics: true,
         accept_below_mm: Some(TRICAL_ACCEPT_BELOW_MM),
         plan_accuracy: false,
+        robust: false,
     };
 
     /// The protocol's name: `thesis` (no lever), `trical` (every lever), else the levers
@@ -129,6 +133,9 @@ impl Levers {
         }
         if self.plan_accuracy {
             on.push("accuracy");
+        }
+        if self.robust {
+            on.push("robust");
         }
         on.join("+")
     }
@@ -654,6 +661,10 @@ pub fn run(
         },
         &Settings {
             harmonics: o.levers.identify_harmonics.then(CvOptions::default),
+            robust_k: o
+                .levers
+                .robust
+                .then_some(trical_core::robust::DEFAULT_HUBER_K),
             ..Settings::default()
         },
     )

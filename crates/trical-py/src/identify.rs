@@ -278,7 +278,9 @@ impl IdentifyResult {
 /// identify the joints' transmission-error terms (`theta<i>_sin1..cos2`) that
 /// `cv_folds`-fold cross-validation on held-out measurements accepts (as a block; with
 /// `cv_backward`, then pair by pair); the report's
-/// `harmonics` gives the choice. The same pipeline as `trical identify`
+/// `harmonics` gives the choice. `robust`: Huber weights beyond that many robust σ's of
+/// the residual norms (e.g. 3.0; `trical identify --robust`), against the odd bad
+/// centring. The same pipeline as `trical identify`
 /// (trical_io::calibration), entered with the data in memory.
 ///
 /// Raises TypeError without measurements, or with ball measurements but no artifact;
@@ -289,7 +291,8 @@ impl IdentifyResult {
 #[pyfunction(name = "identify")]
 #[pyo3(signature = (robot, artifact=None, measurements=None, points=None, *,
     parameters=None, sigma_ball_mm=0.01, sigma_point_mm=0.015, truncate=false,
-    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0, harmonics=false, cv_folds=5, cv_backward=false))]
+    max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0, harmonics=false, cv_folds=5, cv_backward=false,
+    robust=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_py(
     py: Python<'_>,
@@ -307,6 +310,7 @@ pub fn identify_py(
     harmonics: bool,
     cv_folds: usize,
     cv_backward: bool,
+    robust: Option<f64>,
 ) -> PyResult<IdentifyResult> {
     let start = robot.get().model();
     // Enter the pipeline after its read step: the data are in memory already.
@@ -334,6 +338,7 @@ pub fn identify_py(
             backward: cv_backward,
             ..CvOptions::default()
         }),
+        robust_k: robust,
     };
     let cal = py
         .detach(|| calibration::calibrate_data(&data, &settings))

@@ -183,6 +183,7 @@ pub fn predict_accuracy_py<'py>(
         parameters: Some(params.clone()),
         options: trical_core::IdentifyOptions::default(),
         harmonics: None,
+        robust_k: None,
     };
     let obs = calibration::observations(&data, &settings).map_err(pipeline_err)?;
     let o = PredictOptions {
