@@ -601,6 +601,8 @@ def identify(
     cv_folds: int = 5,
     cv_backward: bool = False,
     robust: float | None = None,
+    prior_mm: float | None = None,
+    joint_sigma_deg: Sequence[float] | None = None,
 ) -> IdentifyResult:
     """Identify the parameters of ``robot`` (the starting model, e.g. the nominal one)
     from TriCal ball ``measurements`` on ``artifact`` and/or tracker ``points``:
@@ -636,6 +638,13 @@ def identify(
     :param robust: a robust loss against the odd bad centring: Huber weights beyond this
         many robust σ's of the residual norms (e.g. ``3.0``), iteratively reweighted
         (``trical identify --robust``); ``None``: least squares.
+    :param prior_mm: regularise toward the nominal model with this prior σ, mm at the
+        arm's reach, for weakly determined parameters (``trical identify --prior-mm``);
+        the report's parameters then carry each one's ``bias`` (regularised minus
+        least-squares value); ``None``: no prior.
+    :param joint_sigma_deg: weighted least squares: six σ's (degrees) of the joint-angle
+        errors the model leaves out; each equation's σ grows by them as seen at its pose
+        (``trical identify --joint-sigma-deg``); ``None``: equal weights.
     :raises TypeError: no measurements at all, or ball measurements without an artifact.
     :raises ValueError: a parameter listed twice.
     :raises ModelError: an unknown parameter name.

@@ -408,3 +408,51 @@ def test_a_robust_loss_gives_a_bad_centring_no_say(
     for k in (0.0, -1.0, math.nan):
         with pytest.raises(trical.IdentificationError, match="robust"):
             trical.identify(nominal, artifact, meas80, robust=k)
+
+
+def with_scatter(m: trical.Measurements, sigma_mm: float, seed: int) -> trical.Measurements:
+    """`m` with normal scatter of `sigma_mm` added to every indicator reading."""
+    rng = np.random.default_rng(seed)
+    r = m.r_mm + rng.normal(0.0, sigma_mm, m.r_mm.shape)
+    return trical.Measurements.from_arrays(m.ball, m.q_deg, r)
+
+
+def test_a_prior_pulls_toward_nominal_and_reports_its_bias(
+    nominal: trical.Robot, artifact: trical.Artifact, meas80: trical.Measurements,
+) -> None:
+    # With 20 µm of scatter on the readings, a 0.05 mm prior pulls the weakly determined
+    # parameters toward nominal; the report gives each parameter's bias, the
+    # regularised value minus the least-squares one (computed here by a second call;
+    # the closed form is checked in crates/trical-core/tests/prior.rs).
+    noisy = with_scatter(meas80, 0.02, seed=4)
+    ls = trical.identify(nominal, artifact, noisy)
+    reg = trical.identify(nominal, artifact, noisy, prior_mm=0.05)
+    rep = json.loads(reg.report_json())
+    assert rep["prior_mm"] == 0.05
+    bias = np.array([p["bias"] for p in rep["parameters"]])
+    np.testing.assert_allclose(bias, reg.identified - ls.identified, atol=1e-12)
+    assert np.abs(bias).max() > 1e-4, bias
+    assert "prior_mm" not in json.loads(ls.report_json())
+    for p in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(trical.IdentificationError, match="prior_mm"):
+            trical.identify(nominal, artifact, meas80, prior_mm=p)
+
+
+def test_joint_noise_weights_change_the_fit_and_bad_sigmas_are_named(
+    nominal: trical.Robot, artifact: trical.Artifact, meas80: trical.Measurements,
+) -> None:
+    # Weighted least squares (joint_sigma_deg): noisy readings give another solution
+    # than equal weights; exact data still give Table 5.1's; a σ that is not a finite
+    # angle ≥ 0 is refused naming its joint.
+    noisy = with_scatter(meas80, 0.02, seed=5)
+    sq = [0.01, 0.01, 0.01, 0.02, 0.02, 0.02]
+    ls = trical.identify(nominal, artifact, noisy)
+    wls = trical.identify(nominal, artifact, noisy, joint_sigma_deg=sq)
+    assert np.abs(wls.identified - ls.identified).max() > 1e-4
+    exact = trical.identify(nominal, artifact, meas80, joint_sigma_deg=sq)
+    np.testing.assert_allclose(
+        exact.identified, trical.identify(nominal, artifact, meas80).identified, atol=1e-6)
+    for bad in (math.nan, -0.01, math.inf):
+        with pytest.raises(trical.IdentificationError, match=r"joint_sigma_deg\[2\]"):
+            trical.identify(nominal, artifact, meas80,
+                            joint_sigma_deg=[0.01, 0.01, bad, 0.01, 0.01, 0.01])

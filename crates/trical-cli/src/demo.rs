@@ -17,9 +17,7 @@ use std::sync::atomic::AtomicBool;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use trical_core::collision::{CollisionModel, CollisionWorkspace};
-use trical_core::observation::{
-    DEFAULT_SIGMA_BALL_MM, DEFAULT_SIGMA_POINT_MM, ball_observations, point_observations,
-};
+use trical_core::observation::{DEFAULT_SIGMA_POINT_MM, point_observations};
 use trical_core::plan::{Plan, PlanOptions, plan};
 use trical_core::sim::{self, Unmodelled};
 use trical_core::validate::{ArmVolume, ErrorStats, position_errors, stats};
@@ -27,6 +25,7 @@ use trical_core::{
     Artifact, Chain, Identification, IdentifyOptions, Joints, ParamId, RobotModel, Workspace,
     identify,
 };
+use trical_io::calibration::{self, Data};
 use trical_io::campaign::{self, CampaignSettings, Summary};
 use trical_io::plan_file::PlanFile;
 use trical_io::report::Report;
@@ -103,7 +102,8 @@ pub struct DemoArgs {
     #[arg(long, value_enum, default_value_t = ProtocolArg::Thesis, requires = "thesis")]
     pub protocol: ProtocolArg,
     /// With --thesis: the thesis' protocol with only these of trical's levers (to measure
-    /// each alone; BENCHMARKS.md): plan-harmonics, identify-harmonics, accept, accuracy.
+    /// each alone; BENCHMARKS.md): plan-harmonics, identify-harmonics, accept, accuracy,
+    /// robust, prior, wls.
     #[arg(
         long,
         value_enum,
@@ -112,6 +112,10 @@ pub struct DemoArgs {
         conflicts_with = "protocol"
     )]
     pub levers: Option<Vec<LeverArg>>,
+    /// Regularise the identification toward nominal with this prior σ, mm at the arm's
+    /// reach (`trical identify --prior-mm`; with --thesis the `prior` lever at another σ).
+    #[arg(long, value_name = "MM")]
+    pub prior_mm: Option<f64>,
 }
 
 /// `--protocol`.
@@ -136,6 +140,10 @@ pub enum LeverArg {
     Accuracy,
     /// Identify with Huber weights (a robust loss against the odd bad centring).
     Robust,
+    /// Regularise toward nominal (a prior of the error model's manufacturing size).
+    Prior,
+    /// Weighted least squares with the error model's joint errors at each pose.
+    Wls,
 }
 
 /// The largest turn of `--placements` when not given, degrees.
@@ -164,6 +172,10 @@ impl DemoArgs {
             })?),
         };
         Ok(ThesisOptions {
+            levers: Levers {
+                prior_mm: self.prior_mm.or(base.levers.prior_mm),
+                ..base.levers
+            },
             per_ball: self.per_ball.unwrap_or(base.per_ball),
             placements: self.placements.unwrap_or(base.placements),
             placement_span_deg: self.placement_span_deg.unwrap_or(base.placement_span_deg),
@@ -193,6 +205,10 @@ impl DemoArgs {
                 .then_some(trical_io::thesis::TRICAL_ACCEPT_BELOW_MM),
             plan_accuracy: on.contains(&LeverArg::Accuracy),
             robust: on.contains(&LeverArg::Robust),
+            wls: on.contains(&LeverArg::Wls),
+            prior_mm: on
+                .contains(&LeverArg::Prior)
+                .then_some(trical_core::prior::DEFAULT_PRIOR_MM),
         }
     }
 }
@@ -434,10 +450,24 @@ fn identify_step(
     summary: &Summary,
 ) -> anyhow::Result<(Identification, Report, Vec<ParamId>)> {
     let meas = trical_io::measurements::read_ball_csv(&summary.csv)?;
-    let obs = ball_observations(&inp.artifact, &meas, DEFAULT_SIGMA_BALL_MM)?;
-    let params = inp.nominal.identified_parameters();
-    let id = identify(&inp.nominal, &obs, &params, &IdentifyOptions::default())?;
-    let report = Report::new(&id, &obs);
+    let cal = calibration::calibrate_data(
+        &Data {
+            nominal: &inp.nominal,
+            artifact: Some(&inp.artifact),
+            balls: &meas,
+            points: &[],
+            ball_file: Some(&summary.csv),
+            point_file: None,
+        },
+        &calibration::Settings {
+            options: IdentifyOptions {
+                prior_mm: a.prior_mm,
+                ..IdentifyOptions::default()
+            },
+            ..calibration::Settings::default()
+        },
+    )?;
+    let (id, report, params) = (cal.identification, cal.report, cal.params);
     trical_io::write_atomic(
         &a.out.join("calibrated.toml"),
         id.model.to_toml_string().as_bytes(),

@@ -108,6 +108,16 @@ pub struct Settings {
     /// the residual norms (iteratively reweighted; docs/formats.md).
     #[arg(long, value_name = "K", num_args = 0..=1, default_missing_value = "3")]
     robust: Option<f64>,
+    /// Regularise toward the nominal model with a prior σ of MM at the arm's reach, for
+    /// weakly determined parameters (the report gives each parameter's bias;
+    /// docs/formats.md).
+    #[arg(long, value_name = "MM")]
+    prior_mm: Option<f64>,
+    /// Weighted least squares: weigh each equation by joint-angle errors of these σ's
+    /// (degrees, one per joint) seen at its pose, on top of its measurement σ
+    /// (docs/formats.md).
+    #[arg(long, value_delimiter = ',', value_name = "S1,..,S6")]
+    joint_sigma_deg: Option<Vec<f64>>,
 }
 
 impl Settings {
@@ -127,6 +137,7 @@ impl Settings {
                 rank_tolerance: self.rank_tolerance,
                 max_std_mm: self.max_std_mm,
                 truncate: self.truncate,
+                prior_mm: self.prior_mm,
                 ..IdentifyOptions::default()
             },
             harmonics: self.harmonics.then_some(CvOptions {
@@ -135,6 +146,12 @@ impl Settings {
                 ..CvOptions::default()
             }),
             robust_k: self.robust,
+            joint_sigma_deg: match &self.joint_sigma_deg {
+                None => None,
+                Some(v) => Some(<[f64; 6]>::try_from(v.as_slice()).map_err(|_| {
+                    anyhow::anyhow!("--joint-sigma-deg takes six σ's, not {}", v.len())
+                })?),
+            },
         })
     }
 }

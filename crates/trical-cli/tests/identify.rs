@@ -106,6 +106,24 @@ fn simulated_measurements_identify_to_table_5_1_and_the_output_loads_again() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("robust"), "{err}");
     assert!(!dir.path().join("no.toml").exists());
+    // `--prior-mm` (regularisation toward nominal): exact data outweigh any prior (it is
+    // weighed against the residuals' own scatter), so Table 5.1 again, each parameter
+    // with its bias; a σ that is not a positive length is refused by name.
+    let (code, out, err) = identify_balls(&m, &cal, &["--prior-mm", "0.5", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let reg: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(reg["prior_mm"].as_f64(), Some(0.5), "{out}");
+    for p in reg["parameters"].as_array().unwrap() {
+        let name = p["name"].as_str().unwrap();
+        let got = p["identified"].as_f64().unwrap();
+        assert!((got - table_5_1(name)).abs() < 1e-6, "prior {name}: {got}");
+        assert!(p["bias"].as_f64().unwrap().abs() < 1e-6, "{name}: {p}");
+    }
+    assert!(robust.get("prior_mm").is_none() && robust["parameters"][0].get("bias").is_none());
+    let (code, _, err) = identify_balls(&m, &dir.path().join("no.toml"), &["--prior-mm=-1"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("prior_mm"), "{err}");
+    assert!(!dir.path().join("no.toml").exists());
 }
 
 #[test]

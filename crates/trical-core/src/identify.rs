@@ -73,6 +73,9 @@ pub struct IdentifyOptions {
     pub truncate: bool,
     /// Report parameter pairs whose correlation exceeds this in magnitude, in (0, 1].
     pub correlation_threshold: f64,
+    /// Regularise toward the starting model with this prior σ, mm at the arm's reach
+    /// ([`crate::prior`]); None: least squares.
+    pub prior_mm: Option<f64>,
 }
 
 impl Default for IdentifyOptions {
@@ -86,6 +89,7 @@ impl Default for IdentifyOptions {
             max_std_mm: 1.0,
             truncate: false,
             correlation_threshold: 0.95,
+            prior_mm: None,
         }
     }
 }
@@ -137,6 +141,14 @@ impl IdentifyOptions {
                 format!("{c} is not a number in (0, 1]"),
             ));
         }
+        if let Some(p) = self.prior_mm
+            && !(p.is_finite() && p > 0.0)
+        {
+            return Err(invalid(
+                "prior_mm",
+                format!("{p} is not a finite number of mm > 0"),
+            ));
+        }
         check_parameter_list(params)
     }
 }
@@ -170,6 +182,10 @@ pub struct Estimate {
     pub identified: f64,
     /// Standard deviation (a posteriori: scaled by the σ factor).
     pub std: f64,
+    /// The bias toward nominal that a prior puts on `identified`, estimated as the
+    /// regularised minus the least-squares value ([`IdentifyOptions::prior_mm`],
+    /// [`crate::prior`]); 0 without a prior.
+    pub bias: f64,
 }
 
 /// The result of an identification.
@@ -202,6 +218,9 @@ pub struct Identification {
     pub correlations: Vec<(String, String, f64)>,
     /// Cost (weighted sum of squares) before each iteration and at the end.
     pub cost_history: Vec<f64>,
+    /// The prior σ the estimate was regularised with ([`IdentifyOptions::prior_mm`]);
+    /// None: least squares.
+    pub prior_mm: Option<f64>,
 }
 
 /// The weighted Jacobian (column-major, 3n × m), weighted residual, raw residuals.
@@ -615,6 +634,10 @@ struct Solver<'a> {
     lambda: f64,
     cost_history: Vec<f64>,
     truncated: Vec<Vec<String>>,
+    /// The prior's weight of each parameter ([`crate::prior`]); empty: none.
+    mu: Vec<f64>,
+    /// The starting model's parameters, internal units (what the prior pulls toward).
+    nominal: Vec<f64>,
 }
 
 /// An accepted damped step: the new model, its cost, the scaled step.
@@ -643,7 +666,30 @@ impl<'a> Solver<'a> {
             lambda: 0.0,
             cost_history: Vec::new(),
             truncated: Vec::new(),
+            mu: Vec::new(),
+            nominal: params
+                .iter()
+                .map(|&p| start.param(p) * p.unit().to_internal())
+                .collect(),
         }
+    }
+
+    /// The scaled deviation of `model` from the starting model ([`crate::prior`]'s x).
+    fn deviation(&self, model: &RobotModel, scale: &[f64]) -> Vec<f64> {
+        self.params
+            .iter()
+            .enumerate()
+            .map(|(k, &p)| (model.param(p) * p.unit().to_internal() - self.nominal[k]) * scale[k])
+            .collect()
+    }
+
+    /// The cost that is minimised: the weighted residuals' and, with a prior, its part.
+    fn cost(&self, model: &RobotModel) -> f64 {
+        let data = evaluate(model, self.obs, None);
+        if self.mu.is_empty() {
+            return data;
+        }
+        data + crate::prior::cost(&self.mu, &self.deviation(model, &self.physical))
     }
 
     /// The Jacobian and residuals at `model`, decomposed.
@@ -663,7 +709,7 @@ impl<'a> Solver<'a> {
     fn gauss_newton(&mut self, start: &RobotModel) -> Result<Fit> {
         let mut fit = Fit {
             model: start.clone(),
-            cost: evaluate(start, self.obs, None),
+            cost: self.cost(start),
             iterations: 0,
             converged: false,
             reusable: None,
@@ -713,14 +759,20 @@ impl<'a> Solver<'a> {
         let m = self.params.len();
         let smax = svd.smax();
         let ute = svd.ute(&self.sys.e);
+        let kept: Vec<usize> = (0..m).filter(|c| !null.contains(c)).collect();
+        let x = self.deviation(model, &svd.scale);
         for _ in 0..12 {
             let mut step = vec![0.0; m];
-            for c in (0..m).filter(|c| !null.contains(c)) {
-                let s = svd.s[c];
-                let f = s / (s * s + self.lambda) * ute[c];
-                for k in 0..m {
-                    step[k] += svd.v[c * m + k] * f;
+            if self.mu.is_empty() {
+                for &c in &kept {
+                    let s = svd.s[c];
+                    let f = s / (s * s + self.lambda) * ute[c];
+                    for k in 0..m {
+                        step[k] += svd.v[c * m + k] * f;
+                    }
                 }
+            } else {
+                step = crate::prior::step(&svd.s, &svd.v, &kept, &ute, &self.mu, &x, self.lambda)?;
             }
             // A parameter with no effect at all stays where it is (the minimum-norm
             // solution, to rounding).
@@ -728,7 +780,7 @@ impl<'a> Solver<'a> {
                 step[k] = 0.0;
             }
             let trial = self.apply(model, svd, &step)?;
-            let c_new = evaluate(&trial, self.obs, None);
+            let c_new = self.cost(&trial);
             if c_new <= cost {
                 self.lambda = if self.lambda < 1e-12 * smax * smax {
                     0.0
@@ -775,7 +827,12 @@ impl<'a> Solver<'a> {
         let ssr = evaluate(&fit.model, self.obs, Some(&mut residuals));
         let dof = 3 * n - m;
         let var = if dof > 0 { ssr / dof as f64 } else { 1.0 };
-        let cov = covariance(&svd, &null, var);
+        let cov = if self.mu.is_empty() {
+            covariance(&svd, &null, var)
+        } else {
+            let kept: Vec<usize> = (0..m).filter(|c| !null.contains(c)).collect();
+            crate::prior::covariance(&svd.s, &svd.v, &kept, &self.mu, var)?
+        };
         let estimates = self
             .params
             .iter()
@@ -785,6 +842,7 @@ impl<'a> Solver<'a> {
                 nominal: start.param(p),
                 identified: fit.model.param(p),
                 std: cov[k * m + k].max(0.0).sqrt() / (svd.scale[k] * p.unit().to_internal()),
+                bias: 0.0,
             })
             .collect();
         let norms: Vec<f64> = residuals.iter().map(|r| r.norm()).collect();
@@ -805,6 +863,7 @@ impl<'a> Solver<'a> {
             truncated: std::mem::take(&mut self.truncated),
             correlations: correlations(&cov, self.params, self.opts.correlation_threshold),
             cost_history: self.cost_history,
+            prior_mm: self.opts.prior_mm.filter(|_| !self.mu.is_empty()),
         })
     }
 }
@@ -861,7 +920,21 @@ pub fn identify(
     check_observations(obs, params.len())?;
     let mut solver = Solver::new(start, obs, params, opts);
     let fit = solver.gauss_newton(start)?;
-    solver.statistics(start, fit)
+    let Some(prior_mm) = opts.prior_mm else {
+        return solver.statistics(start, fit);
+    };
+    // The prior is weighed against the residuals' own scatter: the σ factor of the same
+    // data fitted without it (crate::prior).
+    let plain = solver.statistics(start, fit)?;
+    let var = plain.sigma_factor * plain.sigma_factor;
+    let mut solver = Solver::new(start, obs, params, opts);
+    solver.mu = crate::prior::weights(params, var, prior_mm);
+    let fit = solver.gauss_newton(start)?;
+    let mut reg = solver.statistics(start, fit)?;
+    for (e, l) in reg.estimates.iter_mut().zip(&plain.estimates) {
+        e.bias = e.identified - l.identified;
+    }
+    Ok(reg)
 }
 
 /// The identification Jacobian of a design as [`identify`] linearises it, for the

@@ -9,11 +9,10 @@ mod common;
 use nalgebra::DMatrix;
 use rand::Rng;
 use trical_core::accuracy::{add_gains, improve, mean_variance, variance_weights};
-use trical_core::collision::CollisionModel;
 use trical_core::observation::ball_observations;
 use trical_core::plan::{self, Objective, PlanOptions};
 use trical_core::sim::{self, Noise};
-use trical_core::{Artifact, Chain, IdentifyOptions, Joints, identify};
+use trical_core::{Chain, IdentifyOptions, Joints, identify};
 
 fn random_weights(m: usize, seed: u64) -> DMatrix<f64> {
     let mut rng = common::rng(seed);
@@ -77,13 +76,8 @@ fn the_exchange_never_raises_the_objective_and_keeps_each_balls_count() {
 #[test]
 fn planning_for_accuracy_lowers_the_simulated_error_where_the_user_works() {
     let nominal = common::nominal();
-    let art = Artifact::from_toml_str(
-        &std::fs::read_to_string(common::data("artifacts/thesis-4ball.toml")).unwrap(),
-    )
-    .unwrap();
-    let text = std::fs::read_to_string(common::data("cells/thesis-cell.toml")).unwrap();
-    let t: toml::Table = toml::from_str(&text).unwrap();
-    let cell: CollisionModel = t["collision"].clone().try_into().unwrap();
+    let art = common::thesis_artifact();
+    let cell = common::thesis_cell();
     // Where the user works: a box in front of the robot, low and to one side (not the
     // artifact's volume), drawn inside the limits.
     let chain = Chain::new(&nominal);

@@ -6,30 +6,16 @@
 
 mod common;
 
-use trical_core::collision::CollisionModel;
 use trical_core::observation::{ball_observations, point_observations};
-use trical_core::plan::{self, PlanOptions};
 use trical_core::robust::{DEFAULT_HUBER_K, identify_robust};
 use trical_core::sim::{self, ErrorMagnitudes, Noise};
-use trical_core::{Artifact, Chain, IdentifyOptions, identify};
+use trical_core::{Chain, IdentifyOptions, identify};
 
 #[test]
 fn a_bad_centring_loses_its_weight_and_the_calibration_validates_as_without_it() {
     let nominal = common::nominal();
-    let art = Artifact::from_toml_str(
-        &std::fs::read_to_string(common::data("artifacts/thesis-4ball.toml")).unwrap(),
-    )
-    .unwrap();
-    let text = std::fs::read_to_string(common::data("cells/thesis-cell.toml")).unwrap();
-    let t: toml::Table = toml::from_str(&text).unwrap();
-    let cell: CollisionModel = t["collision"].clone().try_into().unwrap();
-    let o = PlanOptions {
-        pool_orientations: 1200,
-        per_ball: 12,
-        ..PlanOptions::default()
-    };
-    let p = plan::plan(&nominal, &art, &cell, &o, &mut |_, _, _| {}).unwrap();
-    let poses: Vec<(u32, [f64; 6])> = p.poses.iter().map(|(b, c)| (*b, c.probe)).collect();
+    let art = common::thesis_artifact();
+    let poses = common::thesis_ball_poses(&nominal, 12);
     let params = nominal.identified_parameters();
     let truth = sim::true_robot(&nominal, &params, &ErrorMagnitudes::default(), 7).unwrap();
     let m =

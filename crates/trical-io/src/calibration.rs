@@ -55,6 +55,10 @@ pub struct Settings {
     /// Identify with Huber weights of this threshold in robust σ's
     /// (`trical_core::robust`); None: least squares.
     pub robust_k: Option<f64>,
+    /// Weigh each equation by these joint-angle errors seen at its pose (σ per joint,
+    /// degrees; `trical_core::joint_noise`): weighted least squares with the error
+    /// model's covariance. None: every equation of a kind weighs the same.
+    pub joint_sigma_deg: Option<[f64; 6]>,
 }
 
 impl Default for Settings {
@@ -66,6 +70,7 @@ impl Default for Settings {
             options: IdentifyOptions::default(),
             harmonics: None,
             robust_k: None,
+            joint_sigma_deg: None,
         }
     }
 }
@@ -221,6 +226,10 @@ pub fn observations(data: &Data<'_>, s: &Settings) -> Result<Vec<Observation>, C
         obs.extend(
             point_observations(data.points, s.sigma_point_mm).map_err(in_file(data.point_file))?,
         );
+    }
+    if let Some(sq) = &s.joint_sigma_deg {
+        trical_core::joint_noise::weigh_by_joint_noise(data.nominal, &mut obs, sq)
+            .map_err(in_file(None))?;
     }
     Ok(obs)
 }

@@ -27,6 +27,10 @@ pub struct ParameterLine {
     pub identified: f64,
     /// Standard deviation.
     pub std: f64,
+    /// With a prior (`prior_mm`): the bias toward nominal it puts on `identified`,
+    /// estimated as the regularised minus the least-squares value (`trical_core::prior`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias: Option<f64>,
 }
 
 /// A strongly correlated pair.
@@ -128,6 +132,9 @@ pub struct Report {
     /// The transmission-error selection, when one was asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub harmonics: Option<SelectionReport>,
+    /// The prior σ the parameters were regularised toward nominal with, mm at the reach.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_mm: Option<f64>,
 }
 
 fn stats(norms: &[f64]) -> (f64, f64) {
@@ -170,6 +177,7 @@ impl Report {
                     nominal: e.nominal,
                     identified: e.identified,
                     std: e.std,
+                    bias: id.prior_mm.map(|_| e.bias),
                 })
                 .collect(),
             sigma_factor: id.sigma_factor,
@@ -202,6 +210,7 @@ impl Report {
                 .collect(),
             singular_values: id.singular_values.clone(),
             harmonics: None,
+            prior_mm: id.prior_mm,
         }
     }
 

@@ -21,6 +21,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use trical_core::IdentifyOptions;
 use trical_core::collision::CollisionModel;
 use trical_core::detmax::DetmaxOptions;
 use trical_core::plan::{Objective, Plan, PlanOptions, plan_with_objective};
@@ -93,6 +94,13 @@ pub struct Levers {
     /// Identify with Huber weights (`trical_core::robust`, threshold
     /// `DEFAULT_HUBER_K` robust σ's) against the odd bad centring.
     pub robust: bool,
+    /// Regularise the identification toward nominal with this prior σ, mm at the arm's
+    /// reach (`trical_core::prior`; the lever's own is `DEFAULT_PRIOR_MM`).
+    pub prior_mm: Option<f64>,
+    /// Weighted least squares with the error model's covariance: each equation weighed by
+    /// the joint errors the identified model leaves out, at its pose
+    /// (`ErrorModel::unmodelled_sigma_deg`, `trical_core::joint_noise`).
+    pub wls: bool,
 }
 
 /// Mixed into the seed of the validation-like poses the accuracy objective plans for.
@@ -110,6 +118,8 @@ impl Levers {
         accept_below_mm: Some(TRICAL_ACCEPT_BELOW_MM),
         plan_accuracy: false,
         robust: false,
+        prior_mm: None,
+        wls: false,
     };
 
     /// The protocol's name: `thesis` (no lever), `trical` (every lever), else the levers
@@ -122,6 +132,7 @@ impl Levers {
             return "trical".into();
         }
         let mut on = Vec::new();
+        let prior;
         if self.plan_harmonics {
             on.push("plan-harmonics");
         }
@@ -137,7 +148,32 @@ impl Levers {
         if self.robust {
             on.push("robust");
         }
+        if self.wls {
+            on.push("wls");
+        }
+        if let Some(p) = self.prior_mm {
+            prior = format!("prior-{p}mm");
+            on.push(&prior);
+        }
         on.join("+")
+    }
+
+    /// The identification's settings under these levers: the harmonics selection, the
+    /// robust loss, the prior and the weights of `errors` (the cell's error model) that
+    /// they switch on.
+    pub fn identify_settings(&self, errors: &ErrorModel) -> Settings {
+        Settings {
+            harmonics: self.identify_harmonics.then(CvOptions::default),
+            robust_k: self.robust.then_some(trical_core::robust::DEFAULT_HUBER_K),
+            joint_sigma_deg: self
+                .wls
+                .then(|| errors.unmodelled_sigma_deg(self.identify_harmonics)),
+            options: IdentifyOptions {
+                prior_mm: self.prior_mm,
+                ..IdentifyOptions::default()
+            },
+            ..Settings::default()
+        }
     }
 
     /// The campaign's settings under these levers (accept-residual centring or not).
@@ -659,14 +695,7 @@ pub fn run(
             ball_file: Some(&summary.csv),
             point_file: None,
         },
-        &Settings {
-            harmonics: o.levers.identify_harmonics.then(CvOptions::default),
-            robust_k: o
-                .levers
-                .robust
-                .then_some(trical_core::robust::DEFAULT_HUBER_K),
-            ..Settings::default()
-        },
+        &o.levers.identify_settings(&cell.errors),
     )
     .and_then(|c| c.ensure_converged().map(|()| c))
     .map_err(|source| ThesisError::Calibration {

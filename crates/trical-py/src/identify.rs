@@ -280,7 +280,11 @@ impl IdentifyResult {
 /// `cv_backward`, then pair by pair); the report's
 /// `harmonics` gives the choice. `robust`: Huber weights beyond that many robust σ's of
 /// the residual norms (e.g. 3.0; `trical identify --robust`), against the odd bad
-/// centring. The same pipeline as `trical identify`
+/// centring. `prior_mm`: regularise toward the nominal model with that prior σ, mm at
+/// the arm's reach (`trical identify --prior-mm`; the report's parameters then carry
+/// each one's `bias`). `joint_sigma_deg`: six σ's (degrees) of the joint-angle errors the
+/// model leaves out; each equation is weighted by them as seen at its pose (weighted least
+/// squares, `trical identify --joint-sigma-deg`). The same pipeline as `trical identify`
 /// (trical_io::calibration), entered with the data in memory.
 ///
 /// Raises TypeError without measurements, or with ball measurements but no artifact;
@@ -292,7 +296,7 @@ impl IdentifyResult {
 #[pyo3(signature = (robot, artifact=None, measurements=None, points=None, *,
     parameters=None, sigma_ball_mm=0.01, sigma_point_mm=0.015, truncate=false,
     max_iterations=50, rank_tolerance=1e-8, max_std_mm=1.0, harmonics=false, cv_folds=5, cv_backward=false,
-    robust=None))]
+    robust=None, prior_mm=None, joint_sigma_deg=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_py(
     py: Python<'_>,
@@ -311,6 +315,8 @@ pub fn identify_py(
     cv_folds: usize,
     cv_backward: bool,
     robust: Option<f64>,
+    prior_mm: Option<f64>,
+    joint_sigma_deg: Option<[f64; 6]>,
 ) -> PyResult<IdentifyResult> {
     let start = robot.get().model();
     // Enter the pipeline after its read step: the data are in memory already.
@@ -331,6 +337,7 @@ pub fn identify_py(
             rank_tolerance,
             max_std_mm,
             truncate,
+            prior_mm,
             ..IdentifyOptions::default()
         },
         harmonics: harmonics.then_some(CvOptions {
@@ -339,6 +346,7 @@ pub fn identify_py(
             ..CvOptions::default()
         }),
         robust_k: robust,
+        joint_sigma_deg,
     };
     let cal = py
         .detach(|| calibration::calibrate_data(&data, &settings))

@@ -184,6 +184,7 @@ pub fn predict_accuracy_py<'py>(
         options: trical_core::IdentifyOptions::default(),
         harmonics: None,
         robust_k: None,
+        joint_sigma_deg: None,
     };
     let obs = calibration::observations(&data, &settings).map_err(pipeline_err)?;
     let o = PredictOptions {

@@ -130,6 +130,26 @@ pub struct ErrorModel {
 pub const MAX_AMPLITUDE: f64 = 10.0;
 
 impl ErrorModel {
+    /// σ per joint (degrees) of the joint-angle errors a calibration model leaves out,
+    /// over uniformly spread joint angles: each cyclic term of amplitude A contributes
+    /// A²/2, lost motion of full width w a ±w/2 offset (w²/4), all × `scale`. The once-
+    /// and twice-per-turn terms are left out when `cyclic_identified` (the model fits
+    /// them, `identify --harmonics`). The encoders' repeatability is not in it (it is
+    /// in the measurement σ), nor bending and warm-up (not joint angles). What
+    /// [`crate::joint_noise::weigh_by_joint_noise`] weighs the equations with.
+    pub fn unmodelled_sigma_deg(&self, cyclic_identified: bool) -> [f64; 6] {
+        let j = &self.joints;
+        std::array::from_fn(|i| {
+            let cyclic = if cyclic_identified {
+                0.0
+            } else {
+                0.5 * (j.cyclic_1x_deg[i].powi(2) + j.cyclic_2x_deg[i].powi(2))
+            };
+            let var = cyclic + 0.5 * j.gear_deg[i].powi(2) + 0.25 * j.lost_motion_deg[i].powi(2);
+            self.scale * var.sqrt()
+        })
+    }
+
     /// No error at all: the simulation is the calibration model itself.
     pub fn none() -> ErrorModel {
         ErrorModel {

@@ -25,6 +25,40 @@ pub fn thesis() -> RobotModel {
     load("robots/kr6-r700-sixx-thesis.toml")
 }
 
+/// The thesis' four-ball artifact (`data/artifacts/thesis-4ball.toml`).
+pub fn thesis_artifact() -> trical_core::Artifact {
+    trical_core::Artifact::from_toml_str(
+        &std::fs::read_to_string(data("artifacts/thesis-4ball.toml")).unwrap(),
+    )
+    .unwrap()
+}
+
+/// The collision model of the thesis cell (`data/cells/thesis-cell.toml`).
+pub fn thesis_cell() -> trical_core::collision::CollisionModel {
+    let text = std::fs::read_to_string(data("cells/thesis-cell.toml")).unwrap();
+    let t: toml::Table = toml::from_str(&text).unwrap();
+    t["collision"].clone().try_into().unwrap()
+}
+
+/// A DETMAX plan of `per_ball` poses per ball of the thesis artifact in the thesis cell
+/// (1200 orientations a ball), as (ball, probe joints).
+pub fn thesis_ball_poses(model: &RobotModel, per_ball: usize) -> Vec<(u32, [f64; 6])> {
+    let o = trical_core::plan::PlanOptions {
+        pool_orientations: 1200,
+        per_ball,
+        ..trical_core::plan::PlanOptions::default()
+    };
+    let p = trical_core::plan::plan(
+        model,
+        &thesis_artifact(),
+        &thesis_cell(),
+        &o,
+        &mut |_, _, _| {},
+    )
+    .unwrap();
+    p.poses.iter().map(|(b, c)| (*b, c.probe)).collect()
+}
+
 pub fn rng(seed: u64) -> StdRng {
     StdRng::seed_from_u64(seed)
 }
