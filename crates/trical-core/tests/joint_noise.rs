@@ -9,18 +9,9 @@ mod common;
 use nalgebra::Vector3;
 use trical_core::joint_noise::weigh_by_joint_noise;
 use trical_core::observation::{Observation, Source};
+use trical_core::params::NAMES;
 use trical_core::sim::error_model::ErrorModel;
 use trical_core::{Chain, ParamId};
-
-/// The base frame's parameters.
-const BASE: [&str; 6] = [
-    "base_x",
-    "base_y",
-    "base_z",
-    "base_alpha",
-    "base_beta",
-    "base_gamma",
-];
 
 fn observations(n: usize) -> Vec<Observation> {
     let model = common::nominal();
@@ -81,9 +72,9 @@ fn each_sigma_grows_by_the_joint_errors_seen_at_its_pose() {
     // Joint 1 alone, the base frame set to the world's: its column's norm is the point's
     // distance from the vertical axis through the origin.
     let mut upright = model.clone();
-    for k in 0..6 {
+    for name in NAMES.iter().filter(|n| n.starts_with("base_")) {
         upright
-            .set_param(ParamId::from_name(BASE[k]).unwrap(), 0.0)
+            .set_param(ParamId::from_name(name).unwrap(), 0.0)
             .unwrap();
     }
     let mut one = before.clone();
