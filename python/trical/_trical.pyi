@@ -1446,6 +1446,7 @@ class SimCell:
         max_iterations: int | None = None,
         accept_below_mm: float | None = None,
         progress: Callable[[int, int, int, float], object] | None = None,
+        live: str | None = None,
     ) -> Campaign:
         """Run ``plan`` on the cell — approach, probe, centre, record, retract — writing
         ``out/measurements.csv`` (synced after each pose) and ``out/session.mcap``, as
@@ -1462,6 +1463,10 @@ class SimCell:
         :param progress: called ``(done, total, iteration, residual_mm)`` after each
             centring step; an exception it raises stops the campaign cleanly and is
             re-raised. Ctrl-C stops cleanly after the current motion.
+        :param live: serve the campaign live to Foxglove on this ``"IP:PORT"`` (loopback
+            only; port 0 picks a free one): the trace's channels, the robot's frames on
+            ``/tf``, the artifact on ``/scene``, ``/progress``. It only publishes.
+        :raises ValueError: ``live`` is not a loopback ``IP:PORT``.
         :raises DeviceError: a device failed or centring gave up (poses before it are on
             disk; run again with ``resume=True``).
         :raises TricalIOError: the files cannot be written.

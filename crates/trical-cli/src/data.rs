@@ -80,6 +80,8 @@ embed! {
         "the thesis' published numbers, re-typed";
     THESIS_ERRORS = "sim/thesis-errors.toml",
         "the simulated thesis cell's error model, fitted on the laser-tracker row";
+    FOXGLOVE_LAYOUT = "foxglove/trical.json",
+        "a Foxglove layout for `trical measure --live` and session.mcap: indicators, 3D, progress, events";
 }
 
 /// Arguments of `trical data`.

@@ -85,7 +85,8 @@ pub fn code(e: &anyhow::Error) -> u8 {
                 CellError::Device { .. } => IO,
                 CellError::NoCollision { .. }
                 | CellError::NoTracker { .. }
-                | CellError::Driver { .. } => INPUT,
+                | CellError::Driver { .. }
+                | CellError::Live { .. } => INPUT,
             }
         } else if c.downcast_ref::<DeviceError>().is_some() {
             IO
@@ -107,6 +108,8 @@ fn campaign_code(e: &CampaignError) -> u8 {
         CampaignError::Device { .. } | CampaignError::Centering { .. } => IO,
         CampaignError::Io(io) => io_code(io),
         CampaignError::Stopped { .. } => STOPPED,
+        // The address is in use or not this PC's: the system refused.
+        CampaignError::LiveView { .. } => IO,
         // The folder is in use or holds another campaign; a bad plan or settings.
         CampaignError::Locked { .. }
         | CampaignError::AlreadyRecorded { .. }

@@ -39,6 +39,11 @@ pub struct MeasureArgs {
     /// changes it itself; a real cell stops at the plan's first payload.
     #[arg(long, value_name = "KG")]
     payload: Option<f64>,
+    /// Show the campaign live in Foxglove (Open connection → Foxglove WebSocket): a
+    /// server on ADDR, default 127.0.0.1:8765 (port 0: any free port, printed). Loopback
+    /// only unless the cell file's `[live] bind` names the address; it only publishes.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "")]
+    live: Option<String>,
 }
 
 /// A campaign error with the flag that helps, and its exit status (a stop by Ctrl-C: 130).
@@ -68,6 +73,11 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
     let plan = PlanFile::read(&a.plan)?;
     let model = trical_io::read_robot(&cell.robot.model)?;
     let artifact = trical_io::read_artifact(&cell.artifact.file)?;
+    let live = a
+        .live
+        .as_deref()
+        .map(|r| cell.live_address(Some(r)))
+        .transpose()?;
     let placement = a
         .placement
         .as_deref()
@@ -98,7 +108,14 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
                 s2.store(true, Ordering::SeqCst);
             }
         });
+        let mut told_live = false;
         let mut on_progress = |p: campaign::Progress| {
+            if let (Some(addr), false) = (p.live, told_live) {
+                told_live = true;
+                log::info!(
+                    "live view: ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
+                );
+            }
             bar.set_position(p.done as u64);
             bar.set_message(format!(
                 "centring iteration {} residual {:.4} mm",
@@ -112,6 +129,7 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             accept_below_mm: a.accept_below_mm,
             placement,
             payload_kg: a.payload,
+            live,
         };
         let mut c = cell.connect(&opts).await?;
         anyhow::Ok(

@@ -33,7 +33,8 @@ use crate::devices::{DeviceError, Probe, RobotLink};
 use crate::files::{IoError, read_text};
 use crate::measurements::parse_ball_csv;
 use crate::plan_file::{PlanFile, PlannedPose};
-use crate::recorder::{Recorder, Topic};
+use crate::recorder::{ProgressNote, Recorder, Topic, TraceError, TraceOptions};
+use crate::trace_scene::SceneSource;
 
 /// Why a campaign stopped (or did not start).
 #[derive(Debug, Error)]
@@ -152,6 +153,26 @@ pub enum CampaignError {
     /// A file could not be read or written.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// The live view could not listen (refused before any motion).
+    #[error(
+        "live view on {addr}: {reason} (another program may listen there: choose another \
+         address, or port 0 for any free one)"
+    )]
+    LiveView {
+        /// The address asked for.
+        addr: std::net::SocketAddr,
+        /// Why not.
+        reason: String,
+    },
+}
+
+impl From<TraceError> for CampaignError {
+    fn from(e: TraceError) -> Self {
+        match e {
+            TraceError::File(io) => CampaignError::Io(io),
+            TraceError::Live { addr, reason } => CampaignError::LiveView { addr, reason },
+        }
+    }
 }
 
 impl From<LockError> for CampaignError {
@@ -193,6 +214,9 @@ pub struct CampaignSettings {
     /// (`trical_core::approach`), up to this many mm; `None`: send the plan's joints as
     /// they are (the thesis' procedure).
     pub correct_approach_mm: Option<f64>,
+    /// Serve the session to Foxglove live on this address (`None`: the MCAP file only;
+    /// [`crate::live_view::address`] is the rule for choosing it).
+    pub live: Option<std::net::SocketAddr>,
 }
 
 impl Default for CampaignSettings {
@@ -206,6 +230,7 @@ impl Default for CampaignSettings {
             placement: None,
             payload_kg: None,
             correct_approach_mm: None,
+            live: None,
         }
     }
 }
@@ -347,6 +372,9 @@ pub struct Progress {
     pub iteration: usize,
     /// Largest |reading| of the current pose, mm.
     pub residual_mm: f64,
+    /// Where the live view listens (the system's port when 0 was asked for); `None`
+    /// without a live view.
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// What a finished campaign did.
@@ -778,6 +806,33 @@ impl Session<'_> {
         }
     }
 
+    /// The joints as read back: the robot's frames in the trace.
+    fn robot_at(&self, q: &[f64; 6]) {
+        if let Some(r) = &self.rec {
+            r.robot_at(*q);
+        }
+    }
+
+    /// Where the campaign is: the trace's `/progress` (and the target on `/scene`).
+    fn note_progress(&self, pose: usize, ball: u32, starting: bool) {
+        let Some(r) = &self.rec else { return };
+        if starting {
+            let label = format!("pose {pose} of {} · ball {ball}", self.total);
+            r.target(ball, label);
+        }
+        r.progress(ProgressNote {
+            pose,
+            ball,
+            done: self.recorded,
+            total: self.total,
+            measured_now: self.summary.measured,
+        });
+    }
+
+    fn live(&self) -> Option<std::net::SocketAddr> {
+        self.rec.as_ref().and_then(Recorder::live_addr)
+    }
+
     fn event(&self, pose: usize, ev: &str, detail: &str) {
         self.record(
             Topic::Events,
@@ -840,6 +895,7 @@ async fn ptp<R: RobotLink>(
     let dev = |e| s.device(idx, ball, e);
     robot.ptp(target, vel).await.map_err(dev)?;
     let q = robot.joints().await.map_err(dev)?;
+    s.robot_at(&q);
     s.readback.after_ptp(&target, &q).map_err(dev)?;
     Ok(q)
 }
@@ -917,6 +973,7 @@ async fn centre<R: RobotLink, P: Probe>(
                 .iter()
                 .filter(|v| v.is_finite())
                 .fold(0.0f64, |m, v| m.max(v.abs())),
+            live: s.live(),
         });
         match c.step(readings) {
             Action::Move(d) => {
@@ -928,6 +985,7 @@ async fn centre<R: RobotLink, P: Probe>(
                     .await
                     .map_err(dev)?;
                 let after = robot.joints().await.map_err(dev)?;
+                s.robot_at(&after);
                 s.readback.after_move(&q, &after, d).map_err(dev)?;
                 q = after;
             }
@@ -990,6 +1048,7 @@ async fn measure_pose<R: RobotLink, P: Probe>(
     let at = (idx, pose.ball);
     let (travel, slow) = (s.settings.travel_vel_percent, s.settings.probe_vel_percent);
     s.event(idx, "pose_start", &format!("ball {}", pose.ball));
+    s.note_progress(idx, pose.ball, true);
     let (approach, probe_at) = s.aimed(idx, pose)?;
     ptp(s, robot, at, "ptp_approach", approach, travel).await?;
     let q = ptp(s, robot, at, "ptp_probe", probe_at, slow).await?;
@@ -1000,11 +1059,13 @@ async fn measure_pose<R: RobotLink, P: Probe>(
     let moves = s.summary.centering_moves - moves_before;
     s.event(idx, "recorded", &format!("{moves} centring moves"));
     ptp(s, robot, at, "ptp_retract", approach, slow).await?;
+    s.note_progress(idx, pose.ball, false);
     progress(Progress {
         done: s.recorded,
         total: s.total,
         iteration: 0,
         residual_mm: 0.0,
+        live: s.live(),
     });
     Ok(())
 }
@@ -1074,8 +1135,20 @@ pub async fn run<R: RobotLink, P: Probe>(
     inputs.check(settings)?;
     let folder = open_folder(out_dir, inputs, resume)?;
     let mcap = session_path(out_dir);
-    let rec = Recorder::start(&mcap)?;
     let plan = inputs.plan;
+    let rec = Recorder::start_with(
+        &mcap,
+        TraceOptions {
+            live: settings.live,
+            scene: Some(SceneSource::new(inputs.model, inputs.artifact)),
+            estimated_s: Some(crate::cell_time::estimated_cell_time_s(
+                plan,
+                inputs.model,
+                inputs.artifact,
+                settings,
+            )),
+        },
+    )?;
     let mut s = Session {
         rec: Some(rec),
         recorded: folder.done.len(),
@@ -1111,6 +1184,17 @@ pub async fn run<R: RobotLink, P: Probe>(
         "session_start",
         &format!("{total} poses planned, {recorded} already recorded"),
     );
+    if let Some(addr) = s.live() {
+        s.event(0, "live_view", &format!("ws://{addr}"));
+    }
+    s.note_progress(0, 0, false);
+    progress(Progress {
+        done: recorded,
+        total,
+        iteration: 0,
+        residual_mm: 0.0,
+        live: s.live(),
+    });
     let mut result = Ok(());
     let mut setup = Setup::default();
     for (i, pose) in plan.poses.iter().enumerate() {

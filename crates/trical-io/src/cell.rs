@@ -7,6 +7,7 @@
 //! campaign settings a cell file describes, for either driver, built here once for the
 //! CLI and the Python bindings alike.
 
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -119,6 +120,14 @@ pub struct ArtifactSection {
     pub file: PathBuf,
 }
 
+/// `[live]`: where `trical measure --live` may listen besides loopback.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiveSection {
+    /// `IP:PORT`, e.g. `0.0.0.0:8765` to show the campaign on the plant network.
+    pub bind: String,
+}
+
 /// A whole cell file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +147,10 @@ pub struct Cell {
     /// [`Cell::tracker`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracker: Option<TrackerSetup>,
+    /// The live view's address beyond loopback (`None`: the file has no `[live]`; the
+    /// view stays on this PC, [`crate::live_view`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub live: Option<LiveSection>,
     /// The file this cell was read from (for messages; empty when parsed from text).
     #[serde(skip)]
     pub file: PathBuf,
@@ -165,6 +178,15 @@ pub enum CellError {
     NoTracker {
         /// The cell file.
         path: PathBuf,
+    },
+    /// The live view cannot listen where it was asked to.
+    #[error("cell file {}: {source}", .path.display())]
+    Live {
+        /// The cell file.
+        path: PathBuf,
+        /// Why not.
+        #[source]
+        source: crate::live_view::LiveAddrError,
     },
     /// The operation does not apply to this cell's driver.
     #[error("cell file {}: {reason}", .path.display())]
@@ -202,6 +224,8 @@ pub struct ConnectOptions {
     /// [`crate::campaign::CampaignSettings::payload_kg`]). `None`: the simulated cell
     /// changes it itself; a real cell refuses such a plan's first payload change.
     pub payload_kg: Option<f64>,
+    /// Serve the campaign live to Foxglove here ([`Cell::live_address`]).
+    pub live: Option<SocketAddr>,
 }
 
 /// The robot of a connected cell: the simulated one or the KRL program over KUKAVARPROXY.
@@ -379,6 +403,10 @@ impl Cell {
                 *p = dir.join(&*p);
             }
         }
+        if let Some(l) = &cell.live {
+            crate::live_view::parse("[live] bind", &l.bind)
+                .map_err(|e| bad("live.bind", e.to_string()))?;
+        }
         if !matches!(cell.robot.driver.as_str(), "sim" | "kukavarproxy") {
             return Err(bad(
                 "robot.driver",
@@ -459,6 +487,23 @@ impl Cell {
         open_probe_section(&self.probe)
     }
 
+    /// Where the live view listens: `requested` (`--live ADDR`, `None` for a bare
+    /// `--live`) under the rule of [`crate::live_view::address`], with this file's
+    /// `[live] bind` as the one address beyond loopback it allows.
+    pub fn live_address(&self, requested: Option<&str>) -> Result<SocketAddr, CellError> {
+        let live = |source| CellError::Live {
+            path: self.file.clone(),
+            source,
+        };
+        let allowed = self
+            .live
+            .as_ref()
+            .map(|l| crate::live_view::parse("[live] bind", &l.bind))
+            .transpose()
+            .map_err(live)?;
+        crate::live_view::address(requested, allowed).map_err(live)
+    }
+
     /// Set up the cell for a campaign: the simulated cell (`driver = "sim"`, its own probe)
     /// or the controller at `[robot] address` and the indicators of `[probe]`, with the
     /// campaign settings of [`Cell::campaign_settings`]. Must run inside a tokio runtime.
@@ -469,6 +514,7 @@ impl Cell {
             k => Some(k.unwrap_or(0)),
         };
         settings.payload_kg = opts.payload_kg;
+        settings.live = opts.live;
         if self.robot.driver == "sim" {
             let (truth, artifact) = self.sim_truth()?;
             // Degrees straight into the physics: no radian round trip in the joints.
@@ -546,6 +592,7 @@ mod tests {
                 accept_below_mm: Some(0.01),
                 placement: None,
                 payload_kg: None,
+                live: None,
             }))
             .unwrap();
         assert!(conn.sim.is_some());
@@ -639,6 +686,37 @@ mod tests {
         std::fs::write(&q, good.replace("[tracker]", "[tracker]\nheight = 1")).unwrap();
         let e = Cell::read(&q).unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("height"), "{e}");
+    }
+
+    /// `[live] bind` is the one address beyond loopback `--live` may use; a bad one is
+    /// refused on read, naming the field.
+    #[test]
+    fn the_live_view_stays_on_loopback_unless_the_cell_file_names_an_address() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/cells/thesis-cell.toml"),
+        )
+        .unwrap();
+        let p = dir.path().join("cell.toml");
+        std::fs::write(&p, &good).unwrap();
+        let plain = Cell::read(&p).unwrap();
+        assert_eq!(
+            plain.live_address(None).unwrap(),
+            crate::live_view::DEFAULT_ADDR
+        );
+        let e = plain.live_address(Some("0.0.0.0:8765")).unwrap_err();
+        assert!(matches!(e, CellError::Live { .. }));
+        let msg = e.to_string();
+        assert!(msg.contains("cell.toml") && msg.contains("[live] bind"), "{msg}");
+        std::fs::write(&p, format!("{good}\n[live]\nbind = \"0.0.0.0:8765\"\n")).unwrap();
+        let open = Cell::read(&p).unwrap();
+        assert_eq!(open.live_address(None).unwrap().to_string(), "0.0.0.0:8765");
+        assert!(open.live_address(Some("0.0.0.0:8765")).is_ok());
+        assert!(open.live_address(Some("10.1.2.3:8765")).is_err());
+        assert!(open.live_address(Some("127.0.0.1:0")).is_ok());
+        std::fs::write(&p, format!("{good}\n[live]\nbind = \"cell-pc:8765\"\n")).unwrap();
+        let e = Cell::read(&p).unwrap_err().to_string();
+        assert!(e.contains("cell.toml") && e.contains("live.bind"), "{e}");
     }
 
     #[test]

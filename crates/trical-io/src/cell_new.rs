@@ -175,6 +175,7 @@ fn cell_text(l: &CellLayout) -> Result<String, CoreError> {
         },
         collision: Some(l.collision.clone()),
         tracker: None,
+        live: None,
         file: PathBuf::new(),
     };
     let body = toml::to_string(&cell).map_err(|e| CoreError::ModelSyntax {

@@ -23,6 +23,7 @@ pub mod devices;
 pub mod files;
 pub mod krl_file;
 pub mod kvp;
+pub mod live_view;
 pub mod measurements;
 pub mod model_file;
 pub mod plan_file;
@@ -32,6 +33,7 @@ pub mod report;
 pub mod sim;
 pub mod sylvac;
 pub mod thesis;
+pub mod trace_scene;
 pub mod urdf;
 
 /// The in-process simulated cell at its old path (now [`sim::in_process`]).

@@ -37,6 +37,7 @@
 //! | `CampaignError::Device`, `Centering`, `Stopped` (not by Ctrl-C)   | `DeviceError`         |
 //! | `CampaignError::Stopped` by Ctrl-C in Python                      | `KeyboardInterrupt`   |
 //! | `CampaignError::Io`                                               | as its I/O error      |
+//! | `CampaignError::LiveView` (the address is in use)                 | `TricalIOError`       |
 //!
 //! The matches are exhaustive on purpose: a variant added to core or io does not compile
 //! here until it has a row in this table.
@@ -317,6 +318,7 @@ pub fn campaign_err(e: trical_io::campaign::CampaignError) -> PyErr {
     use trical_io::campaign::CampaignError;
     match e {
         CampaignError::Io(io) => io_err(io),
+        e @ CampaignError::LiveView { .. } => trical_io_error(e.to_string()),
         e @ (CampaignError::Device { .. }
         | CampaignError::Centering { .. }
         | CampaignError::Stopped { .. }) => DeviceError::new_err(e.to_string()),

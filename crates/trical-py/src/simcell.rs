@@ -488,13 +488,17 @@ impl SimCell {
     /// the residual is part of the measurement) — defaults from the cell. `progress`: an
     /// optional callable `(done, total, iteration, residual_mm)` called after each
     /// centring step. Ctrl-C (KeyboardInterrupt) stops cleanly after the current motion.
+    /// `live`: serve the campaign to Foxglove on this `"IP:PORT"` while it runs (loopback
+    /// only, as `trical measure --live`; port 0 picks a free one), the trace's channels
+    /// with the robot's frames, the artifact and the progress (ValueError for an address
+    /// that is not loopback).
     ///
     /// Returns a Campaign. Raises DeviceError if a device fails or centring gives up (the
     /// message says how many poses are on disk; run again with resume=True),
     /// TricalIOError if the files cannot be written, TricalError if the cell is closed.
     /// Runs without the GIL.
     #[pyo3(signature = (plan, out, *, resume=false, tolerance_um=None, max_step_mm=None,
-        max_iterations=None, accept_below_mm=None, progress=None))]
+        max_iterations=None, accept_below_mm=None, progress=None, live=None))]
     #[allow(clippy::too_many_arguments)]
     fn measure(
         &self,
@@ -507,6 +511,7 @@ impl SimCell {
         max_iterations: Option<usize>,
         accept_below_mm: Option<f64>,
         progress: Option<Py<PyAny>>,
+        live: Option<String>,
     ) -> PyResult<Campaign> {
         let plan_file = if let Ok(p) = plan.cast::<Plan>() {
             p.get().file().clone()
@@ -532,6 +537,11 @@ impl SimCell {
                 max_iterations,
                 accept_below_mm,
             )?,
+            live: live
+                .as_deref()
+                .map(|a| trical_io::live_view::address(Some(a), None))
+                .transpose()
+                .map_err(|e| PyValueError::new_err(e.to_string()))?,
             ..CampaignSettings::default()
         };
         let running = self.running()?;
@@ -700,6 +710,7 @@ pub(crate) fn cell_err(e: trical_io::cell::CellError) -> PyErr {
         | CellError::NoTracker { .. }
         | CellError::Driver { .. }) => crate::errors::ModelError::new_err(e.to_string()),
         e @ CellError::Device { .. } => DeviceError::new_err(e.to_string()),
+        e @ CellError::Live { .. } => PyValueError::new_err(e.to_string()),
     }
 }
 
