@@ -4,7 +4,7 @@
 //! test `tests/data_export.rs` fails when a file there is not), so the binary needs no
 //! files next to it: `trical demo` reads these, and `trical data export DIR` writes them
 //! out with the same layout (`DIR/cells/thesis-cell.toml` finds `../robots/…`). The HTML
-//! report template is code (`report_html.rs`), so it is in the binary too.
+//! report is code (`trical_io::report_html`), so it is in the binary too.
 
 use std::path::{Path, PathBuf};
 

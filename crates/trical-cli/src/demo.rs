@@ -486,6 +486,8 @@ fn identify_step(
 /// nominal, TriCal-calibrated, tracker-calibrated, the true model (the floor).
 struct Validation {
     errors: [Vec<f64>; 4],
+    /// Where the validation points were measured (world frame, mm).
+    positions: Vec<[f64; 3]>,
     stats: [ErrorStats; 4],
     /// The same four on validation poses inside the calibrated arm volume.
     in_volume: [ErrorStats; 4],
@@ -543,6 +545,7 @@ fn validate_step(
         .map(|m| stats(&position_errors(m, &inside)));
     Ok(Validation {
         errors,
+        positions: validation.iter().map(|p| p.xyz).collect(),
         stats: stats_all,
         in_volume,
     })
@@ -666,15 +669,16 @@ fn validation_json(a: &DemoArgs, v: &Validation) -> serde_json::Value {
     })
 }
 
-/// Write report.html.
+/// Write report.html (io's page: the validation errors and the identification).
 fn write_html(
     a: &DemoArgs,
     plan: (&PlanFile, &Plan),
     v: &Validation,
     report: &Report,
 ) -> anyhow::Result<()> {
+    use trical_io::report_html::{ReportPage, ValidationSet, render};
     let [s_nom, s_cal, s_trk, s_floor] = v.stats;
-    let page = crate::report_html::Page {
+    let page = ReportPage {
         title: "trical calibration report — simulated KUKA KR6 R700 sixx".into(),
         context: vec![
             format!(
@@ -688,20 +692,21 @@ fn write_html(
                 s_nom.n
             ),
         ],
-        rows: vec![
-            ("nominal model".into(), s_nom),
-            ("calibrated, TriCal".into(), s_cal),
-            ("calibrated, laser tracker".into(), s_trk),
-            ("floor (true model)".into(), s_floor),
-        ],
-        nominal_errors: &v.errors[0],
-        calibrated_errors: &v.errors[1],
-        report,
+        validation: Some(ValidationSet {
+            rows: vec![
+                ("nominal model".into(), s_nom),
+                ("calibrated, TriCal".into(), s_cal),
+                ("calibrated, laser tracker".into(), s_trk),
+                ("floor (true model)".into(), s_floor),
+            ],
+            nominal_mm: &v.errors[0],
+            calibrated_mm: &v.errors[1],
+            positions_mm: &v.positions,
+        }),
+        identification: Some(report),
+        prediction: None,
     };
-    trical_io::write_atomic(
-        &a.out.join("report.html"),
-        crate::report_html::render(&page).as_bytes(),
-    )?;
+    trical_io::write_atomic(&a.out.join("report.html"), render(&page).as_bytes())?;
     Ok(())
 }
 

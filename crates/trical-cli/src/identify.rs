@@ -48,6 +48,10 @@ pub struct IdentifyArgs {
     /// Where to write the report JSON.
     #[arg(long, value_name = "FILE", conflicts_with = "batch")]
     report: Option<PathBuf>,
+    /// Where to write the HTML report (`report.html`: residuals, parameters and their σ,
+    /// correlations, the predicted accuracy; one self-contained file).
+    #[arg(long, value_name = "FILE.html", conflicts_with = "batch")]
+    html: Option<PathBuf>,
     /// Calibrate every robot folder of DIR (`robot.toml`, `artifact.toml`,
     /// `measurements.csv` and/or `points.csv`, optional `validation-points.csv`).
     #[arg(long, value_name = "DIR")]
@@ -323,6 +327,37 @@ fn report_json(
     })?)
 }
 
+/// Write the HTML report of an identification (io's page: no validation points here;
+/// `trical validate --report --html` adds them).
+fn write_html(
+    path: &Path,
+    robot: &Path,
+    cal: &Calibration,
+    predicted: &Result<Prediction, trical_core::CoreError>,
+    pool: &str,
+) -> anyhow::Result<()> {
+    use trical_io::report_html::{ReportPage, render};
+    let page = ReportPage {
+        title: format!(
+            "trical calibration report — {}",
+            cal.identification.model.name
+        ),
+        context: vec![format!(
+            "Starting model {}; {} parameters identified.",
+            robot.display(),
+            cal.params.len()
+        )],
+        validation: None,
+        identification: Some(&cal.report),
+        prediction: predicted
+            .as_ref()
+            .ok()
+            .map(|p| trical_io::report::PredictedAccuracy::new(p, pool)),
+    };
+    trical_io::files::write_atomic(path, render(&page).as_bytes())?;
+    Ok(())
+}
+
 /// Run `trical identify`.
 pub fn run(a: &IdentifyArgs, json: bool) -> anyhow::Result<()> {
     if let Some(dir) = &a.batch {
@@ -359,6 +394,9 @@ pub fn run(a: &IdentifyArgs, json: bool) -> anyhow::Result<()> {
     cal.write(out, None)?;
     if let Some(r) = &a.report {
         trical_io::files::write_atomic(r, report.as_bytes())?;
+    }
+    if let Some(h) = &a.html {
+        write_html(h, robot, &cal, &predicted, &pool_name)?;
     }
     log::info!(
         "calibrated model written to {}{}",

@@ -41,7 +41,6 @@ mod plan;
 mod plan_tracker;
 mod prediction;
 mod progress;
-mod report_html;
 mod sim_serve;
 mod simulate;
 mod validate;

@@ -28,6 +28,14 @@ pub struct ValidateArgs {
     /// world frame before comparing.
     #[arg(long, value_name = "FILE.csv")]
     nests: Option<PathBuf>,
+    /// Where to write the HTML report (`report.html`: error histograms of both models,
+    /// error versus position, the table; one self-contained file).
+    #[arg(long, value_name = "FILE.html")]
+    html: Option<PathBuf>,
+    /// The identification report (`trical identify --report`) of the calibrated model:
+    /// the HTML report then shows the identification and the predicted accuracy too.
+    #[arg(long, value_name = "FILE.json", requires = "html")]
+    report: Option<PathBuf>,
 }
 
 /// `{mean, max, std, rms}` of docs/formats.md.
@@ -58,8 +66,46 @@ pub fn run(a: &ValidateArgs, json: bool) -> anyhow::Result<()> {
         }
         registration = Some((t, residuals));
     }
-    let e_nom = stats(&position_errors(&nominal, &points));
-    let e_cal = stats(&position_errors(&calibrated, &points));
+    // A report that does not read is refused before the work.
+    let report = a
+        .report
+        .as_deref()
+        .map(trical_io::report::read_report_file)
+        .transpose()?;
+    let errors_nom = position_errors(&nominal, &points);
+    let errors_cal = position_errors(&calibrated, &points);
+    let e_nom = stats(&errors_nom);
+    let e_cal = stats(&errors_cal);
+    if let Some(path) = &a.html {
+        let positions: Vec<[f64; 3]> = points.iter().map(|p| p.xyz).collect();
+        let page = trical_io::report_html::ReportPage {
+            title: format!("trical validation report — {}", calibrated.name),
+            context: vec![format!(
+                "Nominal model {}, calibrated model {}, {} points from {}{}.",
+                a.nominal.display(),
+                a.calibrated.display(),
+                points.len(),
+                a.points.display(),
+                if registration.is_some() {
+                    " (registered on the nests)"
+                } else {
+                    ""
+                }
+            )],
+            validation: Some(trical_io::report_html::ValidationSet {
+                rows: vec![
+                    ("nominal model".into(), e_nom),
+                    ("calibrated model".into(), e_cal),
+                ],
+                nominal_mm: &errors_nom,
+                calibrated_mm: &errors_cal,
+                positions_mm: &positions,
+            }),
+            identification: report.as_ref().map(|r| &r.0),
+            prediction: report.as_ref().and_then(|r| r.1.clone()),
+        };
+        trical_io::files::write_atomic(path, trical_io::report_html::render(&page).as_bytes())?;
+    }
     let pairs: Vec<_> = points.iter().map(|p| (p.q, p.xyz.into())).collect();
     let iso_nom = iso9283(&pairs, &nominal);
     let iso_cal = iso9283(&pairs, &calibrated);

@@ -216,6 +216,10 @@ pub struct Identification {
     pub truncated: Vec<Vec<String>>,
     /// Pairs with |correlation| above the threshold: (a, b, ρ).
     pub correlations: Vec<(String, String, f64)>,
+    /// Every pair's correlation ρ, row-major m × m in the order of [`estimates`](Self::estimates)
+    /// (1 on the diagonal; 0 where a parameter has no variance, e.g. a direction dropped
+    /// by the truncated SVD): what the report's heat map shows.
+    pub correlation_matrix: Vec<f64>,
     /// Cost (weighted sum of squares) before each iteration and at the end.
     pub cost_history: Vec<f64>,
     /// The prior σ the estimate was regularised with ([`IdentifyOptions::prior_mm`]);
@@ -862,6 +866,7 @@ impl<'a> Solver<'a> {
             singular_values,
             truncated: std::mem::take(&mut self.truncated),
             correlations: correlations(&cov, self.params, self.opts.correlation_threshold),
+            correlation_matrix: correlation_matrix(&cov, m),
             cost_history: self.cost_history,
             prior_mm: self.opts.prior_mm.filter(|_| !self.mu.is_empty()),
         })
@@ -883,6 +888,26 @@ fn covariance(svd: &ScaledSvd, null: &[usize], var: f64) -> Vec<f64> {
         }
     }
     cov
+}
+
+/// ρ_ab = cov_ab / √(cov_aa · cov_bb) of every pair (row-major m × m): 1 on the
+/// diagonal, 0 for a parameter without variance. The scaling of the parameters is
+/// diagonal, so the scaled covariance gives the physical correlations.
+fn correlation_matrix(cov: &[f64], m: usize) -> Vec<f64> {
+    let mut rho = vec![0.0; m * m];
+    for a in 0..m {
+        for b in 0..m {
+            let d = (cov[a * m + a] * cov[b * m + b]).sqrt();
+            if d > 0.0 && d.is_finite() {
+                rho[a * m + b] = if a == b {
+                    1.0
+                } else {
+                    (cov[a * m + b] / d).clamp(-1.0, 1.0)
+                };
+            }
+        }
+    }
+    rho
 }
 
 /// The pairs whose correlation exceeds `threshold` in magnitude: (a, b, ρ).

@@ -29,6 +29,7 @@ pub mod plan_file;
 pub mod plan_prediction;
 pub mod recorder;
 pub mod report;
+pub mod report_html;
 pub mod sim;
 pub mod sylvac;
 pub mod thesis;

@@ -57,6 +57,16 @@ pub struct GroupResiduals {
     pub max: f64,
 }
 
+/// The residual of one measurement, in the order of the measurement files (ball
+/// measurements, then tracker points): the report's per-pose figure.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MeasurementResidual {
+    /// Ball id, or None for a point measurement.
+    pub ball: Option<u32>,
+    /// Norm of the residual, mm.
+    pub mm: f64,
+}
+
 /// One step of the transmission-error selection (`trical_core::term_selection`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SelectionStep {
@@ -127,6 +137,14 @@ pub struct Report {
     pub correlations: Vec<Correlation>,
     /// Residuals per ball (and for the point measurements).
     pub residuals_per_group: Vec<GroupResiduals>,
+    /// The residual of every measurement, in measurement order (absent in reports
+    /// written before it was added: empty).
+    #[serde(default)]
+    pub residuals_per_measurement: Vec<MeasurementResidual>,
+    /// Correlation ρ of every pair of parameters, one row per parameter in the order of
+    /// `parameters` (absent in older reports: empty).
+    #[serde(default)]
+    pub correlation_matrix: Vec<Vec<f64>>,
     /// Scaled singular values, largest first.
     pub singular_values: Vec<f64>,
     /// The transmission-error selection, when one was asked for.
@@ -143,6 +161,14 @@ fn stats(norms: &[f64]) -> (f64, f64) {
     }
     let rms = (norms.iter().map(|x| x * x).sum::<f64>() / norms.len() as f64).sqrt();
     (rms, norms.iter().copied().fold(0.0, f64::max))
+}
+
+/// The rows of a row-major m × m matrix (empty when its size is not m²).
+fn correlation_rows(flat: &[f64], m: usize) -> Vec<Vec<f64>> {
+    if m == 0 || flat.len() != m * m {
+        return Vec::new();
+    }
+    flat.chunks(m).map(<[f64]>::to_vec).collect()
 }
 
 impl Report {
@@ -208,6 +234,18 @@ impl Report {
                     }
                 })
                 .collect(),
+            residuals_per_measurement: obs
+                .iter()
+                .zip(&id.residuals)
+                .map(|(o, r)| MeasurementResidual {
+                    ball: match o.source {
+                        Source::Ball(b) => Some(b),
+                        Source::Point => None,
+                    },
+                    mm: r.norm(),
+                })
+                .collect(),
+            correlation_matrix: correlation_rows(&id.correlation_matrix, id.estimates.len()),
             singular_values: id.singular_values.clone(),
             harmonics: None,
             prior_mm: id.prior_mm,
@@ -218,4 +256,77 @@ impl Report {
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     }
+}
+
+/// The predicted accuracy as the report shows it: the `prediction` object of
+/// `trical identify`'s report file (docs/formats.md), its statistics and band.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PredictedAccuracy {
+    /// Median over the Monte Carlo draws of the mean position error, mm.
+    pub mean_mm: f64,
+    /// Median of the largest error, mm.
+    pub max_mm: f64,
+    /// The 5–95 % band of both.
+    pub band: PredictedBand,
+    /// How many poses the statistics are over.
+    pub n_validation: usize,
+    /// Which poses (a file, or "the identification poses").
+    #[serde(default)]
+    pub pool: String,
+}
+
+/// 5–95 % band of a [`PredictedAccuracy`], mm.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PredictedBand {
+    /// 5 % of the mean error.
+    pub mean_lo: f64,
+    /// 95 % of the mean error.
+    pub mean_hi: f64,
+    /// 5 % of the largest error.
+    pub max_lo: f64,
+    /// 95 % of the largest error.
+    pub max_hi: f64,
+}
+
+impl PredictedAccuracy {
+    /// From core's prediction over the poses named `pool`.
+    pub fn new(p: &trical_core::predict::Prediction, pool: &str) -> PredictedAccuracy {
+        PredictedAccuracy {
+            mean_mm: p.mean_mm,
+            max_mm: p.max_mm,
+            band: PredictedBand {
+                mean_lo: p.band.mean_lo,
+                mean_hi: p.band.mean_hi,
+                max_lo: p.band.max_lo,
+                max_hi: p.band.max_hi,
+            },
+            n_validation: p.n_validation,
+            pool: pool.to_string(),
+        }
+    }
+}
+
+/// A report file as `trical identify --report` writes it: the report, and the predicted
+/// accuracy when it has one.
+#[derive(Debug, Deserialize)]
+struct ReportFile {
+    #[serde(flatten)]
+    report: Report,
+    #[serde(default)]
+    prediction: Option<PredictedAccuracy>,
+}
+
+/// Read a report file (`trical identify --report`, `report.json` of the demo or a
+/// batch): the report and its prediction, if any. A file that is not one is refused
+/// with its name and the JSON line.
+pub fn read_report_file(
+    path: &std::path::Path,
+) -> Result<(Report, Option<PredictedAccuracy>), crate::IoError> {
+    let text = crate::files::read_text(path)?;
+    let f: ReportFile = serde_json::from_str(&text).map_err(|e| crate::IoError::Csv {
+        path: path.to_path_buf(),
+        line: e.line(),
+        message: format!("not an identification report: {e}"),
+    })?;
+    Ok((f.report, f.prediction))
 }
