@@ -5,6 +5,7 @@
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::SegmentValue;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::error_figures::{Drawn, FONT, err, svg};
 use super::scales;
@@ -26,6 +27,14 @@ pub fn residuals(groups: &[GroupResiduals], each: &[MeasurementResidual]) -> Opt
         per_group(&left, groups)?;
         per_measurement(&right, groups, each)
     }))
+}
+
+/// `n` ≥ 1 categories 0..n−1 on an axis (plotters counts an integer range's end as a
+/// category of its own).
+fn categories(
+    n: usize,
+) -> plotters::coord::ranged1d::SegmentedCoord<plotters::coord::types::RangedCoordusize> {
+    (0..n.max(1) - 1).into_segmented()
 }
 
 fn category<T: Fn(usize) -> String>(label: T) -> impl Fn(&SegmentValue<usize>) -> String {
@@ -52,7 +61,7 @@ fn per_group(
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(62)
-        .build_cartesian_2d((0..g.len()).into_segmented(), 0.0..top)
+        .build_cartesian_2d(categories(g.len()), 0.0..top)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -226,7 +235,7 @@ fn bars(
         .margin(8)
         .x_label_area_size(36)
         .y_label_area_size(if label_rows { 96 } else { 8 })
-        .build_cartesian_2d(lo..hi, (0..m).into_segmented())
+        .build_cartesian_2d(lo..hi, categories(m))
         .map_err(err)?;
     let row_name = category(|i| {
         names
@@ -240,7 +249,7 @@ fn bars(
         .y_labels(m)
         .y_label_formatter(&row_name)
         .x_labels(5)
-        .x_label_formatter(&|x| format!("{x:.3e}"))
+        .x_label_formatter(&|x| scales::tick(*x, hi - lo))
         .label_style((FONT, 13))
         .draw()
         .map_err(err)?;
@@ -277,9 +286,8 @@ pub fn correlations(names: &[String], rho: &[Vec<f64>]) -> Option<Drawn> {
             .margin(10)
             .x_label_area_size(100)
             .y_label_area_size(100)
-            .build_cartesian_2d((0..m).into_segmented(), (0..m).into_segmented())
+            .build_cartesian_2d(categories(m), categories(m))
             .map_err(err)?;
-        let col = category(|i| names.get(i).cloned().unwrap_or_default());
         let row = category(|i| {
             names
                 .get(m.saturating_sub(i + 1))
@@ -291,14 +299,8 @@ pub fn correlations(names: &[String], rho: &[Vec<f64>]) -> Option<Drawn> {
             .disable_mesh()
             .x_labels(m)
             .y_labels(m)
-            .x_label_formatter(&col)
+            .x_label_formatter(&|_| String::new())
             .y_label_formatter(&row)
-            .x_label_style(
-                (FONT, 12)
-                    .into_font()
-                    .transform(FontTransform::Rotate270)
-                    .into_text_style(&map),
-            )
             .y_label_style((FONT, 12))
             .draw()
             .map_err(err)?;
@@ -319,6 +321,18 @@ pub fn correlations(names: &[String], rho: &[Vec<f64>]) -> Option<Drawn> {
                     }),
             )
             .map_err(err)?;
+        // Column names read downwards from under their column (plotters centres rotated
+        // axis labels on the tick, half of them under the map).
+        let below = (FONT, 12)
+            .into_font()
+            .transform(FontTransform::Rotate90)
+            .into_text_style(&map)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        for (i, name) in names.iter().enumerate() {
+            let (x, y) = chart.backend_coord(&(SegmentValue::CenterOf(i), SegmentValue::Exact(0)));
+            map.draw(&Text::new(name.clone(), (x, y + 6), below.clone()))
+                .map_err(err)?;
+        }
         rho_bar(&bar)
     }))
 }
@@ -396,7 +410,7 @@ pub fn accuracy(p: &PredictedAccuracy, achieved: Option<(f64, f64)>) -> Drawn {
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(64)
-            .build_cartesian_2d((0..n).into_segmented(), 0.0..top)
+            .build_cartesian_2d(categories(n), 0.0..top)
             .map_err(err)?;
         let label = category(|i| rows.get(i).map(|r| r.0.clone()).unwrap_or_default());
         chart

@@ -98,6 +98,30 @@ pub fn equal_aspect(x: (f64, f64), y: (f64, f64), w: f64, h: f64) -> ((f64, f64)
     (grow(x, w), grow(y, h))
 }
 
+/// A tick label of `v` on an axis spanning `span`: as many decimals as the span needs
+/// (two significant digits of a step), scientific notation below 1e-4.
+pub fn tick(v: f64, span: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    if !(span.is_finite() && span > 0.0) {
+        return format!("{v}");
+    }
+    if span < 1e-4 {
+        return format!("{v:.1e}");
+    }
+    let decimals = (1.0 - (span / 5.0).log10().floor()).clamp(0.0, 6.0) as usize;
+    let t = format!("{v:.decimals$}");
+    // "-0.000" reads as a sign error.
+    if t.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        return format!("{:.decimals$}", 0.0);
+    }
+    t
+}
+
 fn lerp(a: (u8, u8, u8), b: (u8, u8, u8), t: f64) -> RGBColor {
     let m = |p: u8, q: u8| (f64::from(p) + (f64::from(q) - f64::from(p)) * t).round() as u8;
     RGBColor(m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
@@ -213,6 +237,16 @@ mod tests {
         let (px, py) = ((x.1 - x.0) / 400.0, (y.1 - y.0) / 300.0);
         assert!((px - py).abs() < 1e-12 && (px - 0.25).abs() < 1e-12);
         assert!((0.5 * (y.0 + y.1) - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ticks_have_the_decimals_their_axis_needs() {
+        assert_eq!(tick(-1.5, 2.0), "-1.50");
+        assert_eq!(tick(1500.0, 2000.0), "1500");
+        assert_eq!(tick(0.005, 0.012), "0.0050");
+        assert_eq!(tick(-0.0, 1.0), "0.00");
+        assert_eq!(tick(2e-6, 5e-6), "2.0e-6");
+        assert_eq!(tick(f64::NAN, 1.0), "");
     }
 
     #[test]
