@@ -340,7 +340,7 @@ pub fn correlations(names: &[String], rho: &[Vec<f64>]) -> Option<Drawn> {
 fn rho_bar(area: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String> {
     let mut chart = ChartBuilder::on(area)
         .caption("ρ", (FONT, 16))
-        .margin_top(10)
+        .margin_top(18)
         .margin_bottom(110)
         .margin_right(10)
         .y_label_area_size(44)
@@ -371,10 +371,13 @@ fn rho_bar(area: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String> {
     Ok(())
 }
 
+/// One bar of the accuracy figure: label, value, band (5–95 %), colour.
+type AccuracyBar = (String, f64, Option<(f64, f64)>, RGBColor);
+
 /// Predicted (bar at the median, whiskers over the 5–95 % band) beside the achieved
 /// mean and largest error, when `achieved` (mean, max) is known.
 pub fn accuracy(p: &PredictedAccuracy, achieved: Option<(f64, f64)>) -> Drawn {
-    let mut rows: Vec<(String, f64, Option<(f64, f64)>, RGBColor)> = vec![
+    let mut rows: Vec<AccuracyBar> = vec![
         (
             "mean, predicted".into(),
             p.mean_mm,
