@@ -43,6 +43,71 @@ pub(crate) fn stats_json(s: &ErrorStats) -> Value {
     json!({"mean": s.mean, "max": s.max, "std": s.std, "rms": s.rms})
 }
 
+/// Register `points` from the tracker's frame to the world frame on the nests of `path`:
+/// the transform and the nests' residuals.
+fn register(
+    path: &std::path::Path,
+    points: &mut [PointMeasurement],
+) -> anyhow::Result<(trical_core::Frame, Vec<f64>)> {
+    let nests = trical_io::measurements::read_nest_csv(path)?;
+    let tracker: Vec<_> = nests.iter().map(|n| n.tracker.into()).collect();
+    let world: Vec<_> = nests.iter().map(|n| n.world.into()).collect();
+    let (t, residuals) = best_fit_rigid(&tracker, &world)
+        .with_context(|| format!("registering the nests of {}", path.display()))?;
+    for p in points.iter_mut() {
+        let x = t.transform_point(&p.xyz.into());
+        p.xyz = [x[0], x[1], x[2]];
+    }
+    Ok((t, residuals))
+}
+
+/// Write the HTML report of a validation (io's page), with the identification and its
+/// prediction when `--report` gave them.
+fn write_html(
+    path: &std::path::Path,
+    a: &ValidateArgs,
+    points: &[PointMeasurement],
+    [errors_nom, errors_cal]: [&[f64]; 2],
+    registered: bool,
+) -> anyhow::Result<()> {
+    use trical_io::report_html::{ReportPage, ValidationSet, render};
+    let report = a
+        .report
+        .as_deref()
+        .map(trical_io::report::read_report_file)
+        .transpose()?;
+    let calibrated_name = trical_io::read_robot(&a.calibrated)?.name;
+    let positions: Vec<[f64; 3]> = points.iter().map(|p| p.xyz).collect();
+    let page = ReportPage {
+        title: format!("trical validation report — {calibrated_name}"),
+        context: vec![format!(
+            "Nominal model {}, calibrated model {}, {} points from {}{}.",
+            a.nominal.display(),
+            a.calibrated.display(),
+            points.len(),
+            a.points.display(),
+            if registered {
+                " (registered on the nests)"
+            } else {
+                ""
+            }
+        )],
+        validation: Some(ValidationSet {
+            rows: vec![
+                ("nominal model".into(), stats(errors_nom)),
+                ("calibrated model".into(), stats(errors_cal)),
+            ],
+            nominal_mm: errors_nom,
+            calibrated_mm: errors_cal,
+            positions_mm: &positions,
+        }),
+        identification: report.as_ref().map(|r| &r.0),
+        prediction: report.as_ref().and_then(|r| r.1.clone()),
+    };
+    trical_io::files::write_atomic(path, render(&page).as_bytes())?;
+    Ok(())
+}
+
 /// Run `trical validate`.
 pub fn run(a: &ValidateArgs, json: bool) -> anyhow::Result<()> {
     let nominal = trical_io::read_robot(&a.nominal)?;
@@ -53,58 +118,17 @@ pub fn run(a: &ValidateArgs, json: bool) -> anyhow::Result<()> {
     if points.is_empty() {
         bail!("{}: no point measurements", a.points.display());
     }
-    let mut registration = None;
-    if let Some(path) = &a.nests {
-        let nests = trical_io::measurements::read_nest_csv(path)?;
-        let tracker: Vec<_> = nests.iter().map(|n| n.tracker.into()).collect();
-        let world: Vec<_> = nests.iter().map(|n| n.world.into()).collect();
-        let (t, residuals) = best_fit_rigid(&tracker, &world)
-            .with_context(|| format!("registering the nests of {}", path.display()))?;
-        for p in &mut points {
-            let x = t.transform_point(&p.xyz.into());
-            p.xyz = [x[0], x[1], x[2]];
-        }
-        registration = Some((t, residuals));
-    }
-    // A report that does not read is refused before the work.
-    let report = a
-        .report
-        .as_deref()
-        .map(trical_io::report::read_report_file)
-        .transpose()?;
+    let registration = match &a.nests {
+        Some(path) => Some(register(path, &mut points)?),
+        None => None,
+    };
     let errors_nom = position_errors(&nominal, &points);
     let errors_cal = position_errors(&calibrated, &points);
     let e_nom = stats(&errors_nom);
     let e_cal = stats(&errors_cal);
     if let Some(path) = &a.html {
-        let positions: Vec<[f64; 3]> = points.iter().map(|p| p.xyz).collect();
-        let page = trical_io::report_html::ReportPage {
-            title: format!("trical validation report — {}", calibrated.name),
-            context: vec![format!(
-                "Nominal model {}, calibrated model {}, {} points from {}{}.",
-                a.nominal.display(),
-                a.calibrated.display(),
-                points.len(),
-                a.points.display(),
-                if registration.is_some() {
-                    " (registered on the nests)"
-                } else {
-                    ""
-                }
-            )],
-            validation: Some(trical_io::report_html::ValidationSet {
-                rows: vec![
-                    ("nominal model".into(), e_nom),
-                    ("calibrated model".into(), e_cal),
-                ],
-                nominal_mm: &errors_nom,
-                calibrated_mm: &errors_cal,
-                positions_mm: &positions,
-            }),
-            identification: report.as_ref().map(|r| &r.0),
-            prediction: report.as_ref().and_then(|r| r.1.clone()),
-        };
-        trical_io::files::write_atomic(path, trical_io::report_html::render(&page).as_bytes())?;
+        let registered = registration.is_some();
+        write_html(path, a, &points, [&errors_nom, &errors_cal], registered)?;
     }
     let pairs: Vec<_> = points.iter().map(|p| (p.q, p.xyz.into())).collect();
     let iso_nom = iso9283(&pairs, &nominal);
