@@ -33,8 +33,8 @@ fn the_short_demo_calibrates_at_least_four_times_better_than_nominal() {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("identified") && html.contains("ball"));
     // io's page with everything the demo knows: 2 histograms, 2 workspace views,
-    // residuals, one figure per parameter unit (mm, deg, deg/Nm), the correlations.
-    assert_eq!(html.matches("<figure").count(), 8, "{html}");
+    // residuals, one figure per parameter unit (mm, deg, deg/Nm), the correlations: 9.
+    assert_eq!(html.matches("<figure").count(), 9, "{html}");
     assert!(!html.contains("http"));
     for f in [
         "plan.json",
