@@ -1,6 +1,6 @@
 """The live view of a campaign (`trical measure --live`, `SimCell.measure(live=...)`) and
 its MCAP trace, read by independent parties: a WebSocket client speaking the Foxglove
-WebSocket protocol (`websockets`), Google's protobuf runtime on the schemas the server
+WebSocket protocol (`websocket-client`), Google's protobuf runtime on the schemas the server
 advertises, and the official `mcap` reader (with `mcap-protobuf-support`).
 
 The robot's frames are checked by composing the published transforms and comparing the
@@ -25,7 +25,7 @@ import pytest
 
 import trical
 
-websockets_sync = pytest.importorskip("websockets.sync.client")
+websocket = pytest.importorskip("websocket")
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory  # noqa: E402
 from mcap.reader import NonSeekingReader, make_reader  # noqa: E402
 from mcap_protobuf.decoder import DecoderFactory  # noqa: E402
@@ -77,8 +77,8 @@ class FoxgloveClient:
     """A subscriber of every channel a Foxglove WebSocket server advertises."""
 
     def __init__(self, port: int) -> None:
-        self.ws = websockets_sync.connect(
-            f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=10, legacy=True
+        self.ws = websocket.create_connection(
+            f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, timeout=10
         )
         self.server_info: dict = {}
         self.channels: dict[int, dict] = {}
@@ -111,11 +111,17 @@ class FoxgloveClient:
             left = end - time.monotonic()
             if left <= 0:
                 return
+            self.ws.settimeout(left)
             try:
-                self._handle(self.ws.recv(timeout=left))
-            except TimeoutError:
+                m = self.ws.recv()
+                if not m:  # a close frame: the server closed the connection
+                    self.closed = True
+                    return
+                self._handle(m)
+            except websocket.WebSocketTimeoutException:
                 return
-            except Exception:  # the server closed the connection: the campaign ended
+            except (websocket.WebSocketConnectionClosedException, ConnectionError, OSError):
+                # The server closed the connection: the campaign ended.
                 self.closed = True
 
 

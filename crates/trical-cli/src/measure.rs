@@ -155,6 +155,11 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             a.out.display()
         );
     }
+    print_summary(&s, plan.poses.len(), json)
+}
+
+/// The campaign's summary: one JSON line, or a sentence.
+fn print_summary(s: &campaign::Summary, planned: usize, json: bool) -> anyhow::Result<()> {
     if json {
         crate::output::json_line(&serde_json::json!({
             "files": [s.csv.display().to_string(), s.mcap.display().to_string()],
@@ -162,7 +167,7 @@ pub fn run(a: &MeasureArgs, json: bool) -> anyhow::Result<()> {
             "skipped": s.skipped,
             "elsewhere": s.elsewhere,
             "centering_moves": s.centering_moves,
-            "planned": plan.poses.len(),
+            "planned": planned,
         }))
     } else {
         let elsewhere = match s.elsewhere {

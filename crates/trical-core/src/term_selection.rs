@@ -236,10 +236,10 @@ impl Selector<'_> {
                 let mut trial = pairs.clone();
                 trial.remove(i);
                 let params = self.with_pairs(&trial);
-                if let Some(r) = self.cv_rms(&params)? {
-                    if round.is_none_or(|(_, b)| r < b) {
-                        round = Some((i, r));
-                    }
+                if let Some(r) = self.cv_rms(&params)?
+                    && round.is_none_or(|(_, b)| r < b)
+                {
+                    round = Some((i, r));
                 }
             }
             match round {

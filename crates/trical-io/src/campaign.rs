@@ -1118,6 +1118,48 @@ async fn set_up<R: RobotLink>(
     Ok(true)
 }
 
+/// The session's trace: the JSON channels, the scene of the campaign's robot and
+/// artifact, its estimated cell time for `/progress`, the live view if asked for.
+fn start_trace(
+    mcap: &Path,
+    inputs: &CampaignInputs<'_>,
+    settings: &CampaignSettings,
+) -> Result<Recorder, CampaignError> {
+    let estimated = crate::cell_time::estimated_cell_time_s(
+        inputs.plan,
+        inputs.model,
+        inputs.artifact,
+        settings,
+    );
+    let opts = TraceOptions {
+        live: settings.live,
+        scene: Some(SceneSource::new(inputs.model, inputs.artifact)),
+        estimated_s: Some(estimated),
+    };
+    Ok(Recorder::start_with(mcap, opts)?)
+}
+
+/// The session has started: its event, where the live view listens, the first progress.
+fn announce_start(s: &Session<'_>, progress: &mut dyn FnMut(Progress)) {
+    let (total, recorded) = (s.total, s.recorded);
+    s.event(
+        0,
+        "session_start",
+        &format!("{total} poses planned, {recorded} already recorded"),
+    );
+    if let Some(addr) = s.live() {
+        s.event(0, "live_view", &format!("ws://{addr}"));
+    }
+    s.note_progress(0, 0, false);
+    progress(Progress {
+        done: recorded,
+        total,
+        iteration: 0,
+        residual_mm: 0.0,
+        live: s.live(),
+    });
+}
+
 /// Run the plan of `inputs` on the cell; write `measurements.csv`, `campaign.json` and
 /// `session[-N].mcap` into `out_dir`, holding `campaign.lock` while running. `resume`
 /// continues the campaign recorded there (same plan, robot model and artifact).
@@ -1136,19 +1178,7 @@ pub async fn run<R: RobotLink, P: Probe>(
     let folder = open_folder(out_dir, inputs, resume)?;
     let mcap = session_path(out_dir);
     let plan = inputs.plan;
-    let rec = Recorder::start_with(
-        &mcap,
-        TraceOptions {
-            live: settings.live,
-            scene: Some(SceneSource::new(inputs.model, inputs.artifact)),
-            estimated_s: Some(crate::cell_time::estimated_cell_time_s(
-                plan,
-                inputs.model,
-                inputs.artifact,
-                settings,
-            )),
-        },
-    )?;
+    let rec = start_trace(&mcap, inputs, settings)?;
     let mut s = Session {
         rec: Some(rec),
         recorded: folder.done.len(),
@@ -1178,23 +1208,8 @@ pub async fn run<R: RobotLink, P: Probe>(
         let detail = format!("stale lock of {h} (not running) taken over");
         s.event(0, "lock_taken_over", &detail);
     }
-    let (total, recorded) = (s.total, s.recorded);
-    s.event(
-        0,
-        "session_start",
-        &format!("{total} poses planned, {recorded} already recorded"),
-    );
-    if let Some(addr) = s.live() {
-        s.event(0, "live_view", &format!("ws://{addr}"));
-    }
-    s.note_progress(0, 0, false);
-    progress(Progress {
-        done: recorded,
-        total,
-        iteration: 0,
-        residual_mm: 0.0,
-        live: s.live(),
-    });
+    let total = s.total;
+    announce_start(&s, progress);
     let mut result = Ok(());
     let mut setup = Setup::default();
     for (i, pose) in plan.poses.iter().enumerate() {

@@ -707,7 +707,10 @@ mod tests {
         let e = plain.live_address(Some("0.0.0.0:8765")).unwrap_err();
         assert!(matches!(e, CellError::Live { .. }));
         let msg = e.to_string();
-        assert!(msg.contains("cell.toml") && msg.contains("[live] bind"), "{msg}");
+        assert!(
+            msg.contains("cell.toml") && msg.contains("[live] bind"),
+            "{msg}"
+        );
         std::fs::write(&p, format!("{good}\n[live]\nbind = \"0.0.0.0:8765\"\n")).unwrap();
         let open = Cell::read(&p).unwrap();
         assert_eq!(open.live_address(None).unwrap().to_string(), "0.0.0.0:8765");

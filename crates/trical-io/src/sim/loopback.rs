@@ -148,7 +148,7 @@ struct FlakySource {
 impl ValueSource for FlakySource {
     fn reading(&mut self) -> Option<f64> {
         self.count = self.count.wrapping_add(1);
-        if self.every > 0 && self.count % self.every == 0 {
+        if self.every > 0 && self.count.is_multiple_of(self.every) {
             let _ = self.tick.send(());
         }
         self.inner.reading()
