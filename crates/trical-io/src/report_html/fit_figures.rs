@@ -29,6 +29,21 @@ pub fn residuals(groups: &[GroupResiduals], each: &[MeasurementResidual]) -> Opt
     }))
 }
 
+/// A chart's legend, upper right, on a light box (the series' `.label`s).
+fn legend<'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    font_size: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, font_size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()
+        .map_err(err)
+}
+
 /// `n` ≥ 1 categories 0..n−1 on an axis (plotters counts an integer range's end as a
 /// category of its own).
 fn categories(
@@ -106,15 +121,7 @@ fn per_group(
         .map_err(err)?
         .label("rms")
         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], rms_c.filled()));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .draw()
-        .map_err(err)?;
-    Ok(())
+    legend(&mut chart, 14)
 }
 
 fn per_measurement(
@@ -174,15 +181,7 @@ fn per_measurement(
             .label(group_label(g.ball))
             .legend(move |(x, y)| Circle::new((x + 5, y), 4, c.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .draw()
-        .map_err(err)?;
-    Ok(())
+    legend(&mut chart, 13)
 }
 
 /// The parameters of one unit: their corrections (identified − nominal) beside their
