@@ -197,12 +197,17 @@ class Robot:
         :raises ValueError: wrong shape or a non-finite value.
         """
 
-    def fk_many(self, q_deg: npt.ArrayLike) -> _Float64Array:
+    def fk_many(self, q_deg: npt.ArrayLike, *, out: _Float64Array | None = None) -> _Float64Array:
         """Forward kinematics of many joint vectors, compliance applied; runs without the GIL.
+        A model without compliance skips the torque pass.
 
         :param q_deg: joint values, degrees, shape (N, 6).
+        :param out: a C-contiguous, writeable float64 array of shape (N, 4, 4) to write
+            into (and return) instead of a new one.
         :returns: world → TCP transforms, shape (N, 4, 4), translations in mm.
-        :raises ValueError: wrong shape or a non-finite value.
+        :raises ValueError: wrong shape or a non-finite value; ``out`` of another shape,
+            not C-contiguous or read-only.
+        :raises TypeError: ``out`` is not a float64 array.
         """
 
     def link_frames(self, q_deg: npt.ArrayLike) -> _Float64Array:
@@ -222,12 +227,18 @@ class Robot:
         :raises ValueError: wrong shape or a non-finite value.
         """
 
-    def holding_torques_many(self, q_deg: npt.ArrayLike) -> _Float64Array:
+    def holding_torques_many(
+        self, q_deg: npt.ArrayLike, *, out: _Float64Array | None = None
+    ) -> _Float64Array:
         """Holding torques of many joint vectors; runs without the GIL.
 
         :param q_deg: joint values, degrees, shape (N, 6).
+        :param out: a C-contiguous, writeable float64 array of shape (N, 6) to write into
+            (and return) instead of a new one.
         :returns: torques in N·m, shape (N, 6).
-        :raises ValueError: wrong shape or a non-finite value.
+        :raises ValueError: wrong shape or a non-finite value; ``out`` of another shape,
+            not C-contiguous or read-only.
+        :raises TypeError: ``out`` is not a float64 array.
         """
 
     def ik(self, pose: npt.ArrayLike) -> list[_Float64Array]:

@@ -271,3 +271,27 @@ def test_artifact_errors_name_the_artifact(artifact_path: Path) -> None:
     with pytest.raises(trical.ModelError, match=r"^artifact: `artifact.balls\[0\].xyz_mm`") as e:
         trical.Artifact.from_toml_str(text)
     assert e.value.field == "artifact.balls[0].xyz_mm"
+
+
+@pytest.mark.parametrize("method,row", [("fk_many", (4, 4)), ("holding_torques_many", (6,))])
+def test_many_writes_into_a_callers_array(thesis_path: Path, method: str, row: tuple) -> None:
+    """`out=`: the caller's array is filled and returned, with the values of a fresh
+    call; another shape, a read-only, non-contiguous or float32 array is refused."""
+    robot = trical.Robot.from_toml(thesis_path)
+    f = getattr(robot, method)
+    q = np.random.default_rng(3).uniform(-90.0, 90.0, (7, 6))
+    out = np.full((7, *row), np.nan)
+    got = f(q, out=out)
+    assert got is out
+    np.testing.assert_array_equal(out, f(q))
+    with pytest.raises(ValueError, match=r"out: expected shape"):
+        f(q, out=np.zeros((6, *row)))
+    ro = np.zeros((7, *row))
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="out"):
+        f(q, out=ro)
+    strided = np.zeros((14, *row))[::2]
+    with pytest.raises(ValueError, match="C-contiguous"):
+        f(q, out=strided)
+    with pytest.raises(TypeError):
+        f(q, out=np.zeros((7, *row), dtype=np.float32))

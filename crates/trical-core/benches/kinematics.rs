@@ -51,6 +51,12 @@ fn bench(c: &mut Criterion) {
             black_box(nominal.fk(black_box(&qs[k]), &mut ws))
         })
     });
+    c.bench_function("pose_rigid (nominal model, no torque pass)", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            black_box(nominal.pose(black_box(&qs[k]), &mut ws))
+        })
+    });
     c.bench_function("holding_torques", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;

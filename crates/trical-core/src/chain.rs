@@ -279,6 +279,22 @@ impl Chain {
         ws.tcp
     }
 
+    /// The TCP of `q` when only the pose is wanted: [`Chain::fk`] for a model with
+    /// compliance (the deflection needs the torques); for a rigid model the frames alone,
+    /// without the torque pass, which a rigid model's pose does not depend on. Fills
+    /// `ws.frames`, `ws.tcp` and `ws.theta`; `ws.tau` is left as it was (callers that
+    /// need the torques call [`Chain::fk`], as the identification Jacobian does for the
+    /// compliance columns of a rigid nominal model).
+    #[inline]
+    pub fn pose(&self, q: &Joints, ws: &mut Workspace) -> Frame {
+        if self.has_compliance {
+            return self.fk(q, ws);
+        }
+        self.set_angles(q, ws);
+        self.chain_frames(ws);
+        ws.tcp
+    }
+
     /// The TCP of `q` (convenience wrapper of [`Chain::fk`] with a local workspace).
     pub fn tcp(&self, q: &Joints) -> Frame {
         let mut ws = Workspace::new();
@@ -322,6 +338,14 @@ impl Chain {
     /// into `ws`.
     #[inline]
     fn undeflected_torques(&self, q: &Joints, ws: &mut Workspace) {
+        self.set_angles(q, ws);
+        self.chain_frames(ws);
+        ws.tau = self.torques_from_frames(&ws.frames);
+    }
+
+    /// θ = q + offset + h(q) and its sines and cosines, into `ws`.
+    #[inline]
+    fn set_angles(&self, q: &Joints, ws: &mut Workspace) {
         for i in 0..6 {
             let l = &self.links[i];
             ws.theta[i] = if self.has_harmonics {
@@ -331,8 +355,6 @@ impl Chain {
             };
             ws.sc[i] = ws.theta[i].sin_cos();
         }
-        self.chain_frames(ws);
-        ws.tau = self.torques_from_frames(&ws.frames);
     }
 
     /// The static Newton–Euler pass of thesis §3.5 (eqs. 3.38–3.46 with q̇ = q̈ = 0 and the

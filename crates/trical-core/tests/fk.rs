@@ -176,3 +176,32 @@ fn compliance_shifts_each_theta_by_c_times_tau_of_the_undeflected_chain() {
         assert_eq!(ws.tau, tau);
     }
 }
+
+/// `Chain::pose` (FK without the torque pass where the model is rigid) against the
+/// reference `Chain::fk`, on random and edge joint values (0, ±π, the limits), for a
+/// rigid model, a compliant one and one with transmission errors: to 1e-9 mm.
+#[test]
+fn pose_equals_fk_on_random_and_edge_joint_values() {
+    let mut harmonic = common::nominal();
+    harmonic.joints[1].harmonics_deg = [0.01, -0.02, 0.005, 0.0];
+    for model in [common::nominal(), common::thesis(), harmonic] {
+        let chain = Chain::new(&model);
+        let limits = model.limits_rad();
+        let mut rng = common::rng(17);
+        let mut qs: Vec<[f64; 6]> = (0..500)
+            .map(|_| common::random_q(&chain, &mut rng, 0.0))
+            .collect();
+        let pi = std::f64::consts::PI;
+        qs.extend([[0.0; 6], [pi; 6], [-pi; 6]]);
+        qs.push(std::array::from_fn(|i| limits[i][0]));
+        qs.push(std::array::from_fn(|i| limits[i][1]));
+        let (mut a, mut b) = (Workspace::new(), Workspace::new());
+        for q in &qs {
+            let reference = chain.fk(q, &mut a);
+            let pose = chain.pose(q, &mut b);
+            assert!((reference.p - pose.p).norm() < 1e-9, "{q:?}");
+            assert!((reference.r - pose.r).norm() < 1e-12, "{q:?}");
+            assert_eq!(a.frames, b.frames);
+        }
+    }
+}

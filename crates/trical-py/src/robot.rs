@@ -17,6 +17,27 @@ use crate::convert::{
 };
 use crate::errors::{core_err, io_err, model_err};
 
+/// A refused `out=` array.
+fn out_err(why: &str) -> PyErr {
+    PyValueError::new_err(format!("out: {why}"))
+}
+
+/// The buffer of a caller's `out=` array: refused unless it has `shape` and is
+/// C-contiguous (the results are written row after row).
+fn out_slice<'a, D: numpy::ndarray::Dimension>(
+    rw: &'a mut numpy::PyReadwriteArray<'_, f64, D>,
+    shape: &[usize],
+) -> PyResult<&'a mut [f64]> {
+    let got = rw.shape().to_vec();
+    if got != shape {
+        return Err(out_err(&format!(
+            "expected shape {shape:?} for these joints, got {got:?}"
+        )));
+    }
+    rw.as_slice_mut()
+        .map_err(|_| out_err("must be a C-contiguous float64 array"))
+}
+
 /// Array-like input of floats of any shape (lists, tuples, arrays of any numeric dtype).
 pub(crate) type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
@@ -144,26 +165,33 @@ impl Robot {
 
     /// Forward kinematics of many joint vectors: `q_deg` is (N, 6) in degrees, the result
     /// (N, 4, 4) world → TCP transforms in mm, compliance applied. Runs without the GIL.
+    /// A rigid model skips the torque pass (`Chain::pose`). `out`: a C-contiguous,
+    /// writeable (N, 4, 4) float64 array to write into and return (no allocation).
+    #[pyo3(signature = (q_deg, *, out=None))]
     fn fk_many<'py>(
         &self,
         py: Python<'py>,
         q_deg: ArrayIn<'py>,
+        out: Option<Bound<'py, PyArray3<f64>>>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let qs = joint_rows_from_deg(&q_deg.as_array(), "q_deg")?;
         let chain = self.chain;
         let n = qs.len();
-        let out = py.detach(move || {
-            let mut ws = Workspace::new();
-            let mut out = vec![0.0; n * 16];
-            for (q, o) in qs.iter().zip(out.chunks_exact_mut(16)) {
-                let tcp = chain.fk(q, &mut ws);
-                write_frame(&tcp, o);
-            }
-            out
-        });
-        let arr = Array3::from_shape_vec((n, 4, 4), out)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(arr.into_pyarray(py))
+        let out = match out {
+            Some(a) => a,
+            None => PyArray3::zeros(py, [n, 4, 4], false),
+        };
+        {
+            let mut rw = out.try_readwrite().map_err(|e| out_err(&e.to_string()))?;
+            let buf = out_slice(&mut rw, &[n, 4, 4])?;
+            py.detach(move || {
+                let mut ws = Workspace::new();
+                for (q, o) in qs.iter().zip(buf.chunks_exact_mut(16)) {
+                    write_frame(&chain.pose(q, &mut ws), o);
+                }
+            });
+        }
+        Ok(out)
     }
 
     /// The world frames F0 (base) .. F6 (flange) of joint values `q_deg` (6 values,
@@ -201,25 +229,32 @@ impl Robot {
 
     /// Holding torques of many joint vectors: `q_deg` is (N, 6) in degrees, the result
     /// (N, 6) in N·m. Runs without the GIL.
+    /// `out`: a C-contiguous, writeable (N, 6) float64 array to write into and return.
+    #[pyo3(signature = (q_deg, *, out=None))]
     fn holding_torques_many<'py>(
         &self,
         py: Python<'py>,
         q_deg: ArrayIn<'py>,
+        out: Option<Bound<'py, PyArray2<f64>>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let qs = joint_rows_from_deg(&q_deg.as_array(), "q_deg")?;
         let chain = self.chain;
         let n = qs.len();
-        let out = py.detach(move || {
-            let mut ws = Workspace::new();
-            let mut out = Vec::with_capacity(n * 6);
-            for q in &qs {
-                out.extend_from_slice(&chain.holding_torques(q, &mut ws));
-            }
-            out
-        });
-        let arr = Array2::from_shape_vec((n, 6), out)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(arr.into_pyarray(py))
+        let out = match out {
+            Some(a) => a,
+            None => PyArray2::zeros(py, [n, 6], false),
+        };
+        {
+            let mut rw = out.try_readwrite().map_err(|e| out_err(&e.to_string()))?;
+            let buf = out_slice(&mut rw, &[n, 6])?;
+            py.detach(move || {
+                let mut ws = Workspace::new();
+                for (q, o) in qs.iter().zip(buf.chunks_exact_mut(6)) {
+                    o.copy_from_slice(&chain.holding_torques(q, &mut ws));
+                }
+            });
+        }
+        Ok(out)
     }
 
     /// Inverse kinematics: every joint solution (degrees, shape (6,) each), at most one per
