@@ -46,7 +46,7 @@ def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
             def use(path: str) -> float:
                 robot: trical.Robot = trical.Robot.from_toml(path)
                 t: npt.NDArray[np.float64] = robot.fk([0, -90, 90, 0, 45, 0])
-                many = robot.fk_many(np.zeros((3, 6)))
+                many = robot.fk_many(np.zeros((3, 6)), out=np.empty((3, 4, 4)))
                 sols: list[npt.NDArray[np.float64]] = robot.ik(t)
                 flags: dict[str, str] = robot.configuration(sols[0])
                 p: dict[str, float] = robot.parameters()
@@ -130,7 +130,7 @@ def test_mypy_strict_on_example_use(tmp_path: Path) -> None:
                 return s["mean"] + trical.error_stats(errs)["max"]
 
             def wrong(robot: trical.Robot) -> None:
-                robot.fk_many(1, 2)  # E: too many arguments
+                robot.fk(1, 2)  # E: too many arguments
             """
         )
     )

@@ -4,7 +4,10 @@
 use std::path::PathBuf;
 
 use numpy::ndarray::{Array2, Array3};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLikeDyn};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLikeDyn, PyArrayMethods,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -29,7 +32,7 @@ fn out_slice<'a, D: numpy::ndarray::Dimension>(
     shape: &[usize],
 ) -> PyResult<&'a mut [f64]> {
     let got = rw.shape().to_vec();
-    if got != shape {
+    if got.as_slice() != shape {
         return Err(out_err(&format!(
             "expected shape {shape:?} for these joints, got {got:?}"
         )));
