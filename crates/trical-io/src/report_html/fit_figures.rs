@@ -29,6 +29,17 @@ pub fn residuals(groups: &[GroupResiduals], each: &[MeasurementResidual]) -> Opt
     }))
 }
 
+/// Category labels with `names[0]` on the top row (plotters counts rows upward).
+fn top_down(names: &[String]) -> impl Fn(&SegmentValue<usize>) -> String + '_ {
+    let m = names.len();
+    category(move |i| {
+        names
+            .get(m.saturating_sub(i + 1))
+            .cloned()
+            .unwrap_or_default()
+    })
+}
+
 /// A chart's legend, upper right, on a light box (the series' `.label`s).
 fn legend<'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
@@ -236,12 +247,7 @@ fn bars(
         .y_label_area_size(if label_rows { 96 } else { 8 })
         .build_cartesian_2d(lo..hi, categories(m))
         .map_err(err)?;
-    let row_name = category(|i| {
-        names
-            .get(m.saturating_sub(i + 1))
-            .cloned()
-            .unwrap_or_default()
-    });
+    let row_name = top_down(names);
     chart
         .configure_mesh()
         .disable_y_mesh()
@@ -287,12 +293,7 @@ pub fn correlations(names: &[String], rho: &[Vec<f64>]) -> Option<Drawn> {
             .y_label_area_size(100)
             .build_cartesian_2d(categories(m), categories(m))
             .map_err(err)?;
-        let row = category(|i| {
-            names
-                .get(m.saturating_sub(i + 1))
-                .cloned()
-                .unwrap_or_default()
-        });
+        let row = top_down(names);
         chart
             .configure_mesh()
             .disable_mesh()
