@@ -10,16 +10,29 @@
 //!
 //! One exchange adds the pool pose that raises det most, then removes, among the selected
 //! poses of the same ball (so every ball keeps its quota), the one whose loss hurts least;
-//! it stops when the pose just added is the one removed. det never decreases. Each score
-//! costs three triangular solves, O(m²), so a pass over a pool of N costs O(N·m²). The
-//! first start is the greedy selection, the others random; the best is kept.
-//! Deterministic for a given seed.
+//! it stops when the pose just added is the one removed. det never decreases. A score
+//! from scratch costs three triangular solves, O(m²); [`score_table`] keeps every
+//! candidate's 3×3 Bᵢ A⁻¹ Bᵢᵀ current by rank-3 updates instead (one matrix product of
+//! the pool, 9m a candidate), which makes the same choices (tested against the solves).
+//! The first start is the greedy selection, the others random; the random starts are
+//! drawn in order from the seed and then run on every core; the best is kept, the first
+//! in start order on a tie. Deterministic for a given seed, whatever the core count.
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 
 use crate::error::{CoreError, Result};
+
+mod info;
+#[cfg(test)]
+mod reference;
+mod score_table;
+#[cfg(test)]
+mod tests;
+
+use info::Info;
+use score_table::{ScoreTable, better};
 
 /// A pool of candidate poses: for each, its ball (group) and its 3×m scaled Jacobian block
 /// (row-major, 3m values).
@@ -42,7 +55,7 @@ impl Pool {
     pub fn is_empty(&self) -> bool {
         self.group.is_empty()
     }
-    fn block(&self, i: usize) -> &[f64] {
+    pub(super) fn block(&self, i: usize) -> &[f64] {
         &self.blocks[3 * self.m * i..3 * self.m * (i + 1)]
     }
 }
@@ -82,100 +95,6 @@ pub struct Selection {
     pub exchanges: usize,
 }
 
-/// Reusable state: information matrix, its Cholesky factor, solve buffers.
-struct State {
-    m: usize,
-    a: Vec<f64>,
-    l: Vec<f64>,
-    w: Vec<f64>,
-}
-
-impl State {
-    fn new(m: usize) -> State {
-        State {
-            m,
-            a: vec![0.0; m * m],
-            l: vec![0.0; m * m],
-            w: vec![0.0; 3 * m],
-        }
-    }
-
-    /// A ± BᵀB.
-    fn update(&mut self, b: &[f64], sign: f64) {
-        add_outer(&mut self.a, self.m, b, sign);
-    }
-
-    /// Cholesky of A into L (row-major lower); false if A is not positive definite.
-    fn factor(&mut self) -> bool {
-        let m = self.m;
-        for i in 0..m {
-            for j in 0..=i {
-                let mut s = self.a[i * m + j];
-                for k in 0..j {
-                    s -= self.l[i * m + k] * self.l[j * m + k];
-                }
-                if i == j {
-                    if s.is_nan() || s <= 0.0 {
-                        return false;
-                    }
-                    self.l[i * m + i] = s.sqrt();
-                } else {
-                    self.l[i * m + j] = s / self.l[j * m + j];
-                }
-            }
-        }
-        true
-    }
-
-    fn log_det(&self) -> f64 {
-        (0..self.m).map(|i| 2.0 * self.l[i * self.m + i].ln()).sum()
-    }
-
-    /// log det(I₃ + sign·WᵀW) with W = L⁻¹Bᵀ (−∞ when not positive).
-    fn score(&mut self, b: &[f64], sign: f64) -> f64 {
-        let m = self.m;
-        // Forward substitution L W = Bᵀ for the three rows at once (one pass over L).
-        let (w0, rest) = self.w.split_at_mut(m);
-        let (w1, w2) = rest.split_at_mut(m);
-        let (b0, b1, b2) = (&b[..m], &b[m..2 * m], &b[2 * m..3 * m]);
-        for i in 0..m {
-            let li = &self.l[i * m..i * m + i];
-            let (mut s0, mut s1, mut s2) = (b0[i], b1[i], b2[i]);
-            for k in 0..i {
-                let l = li[k];
-                s0 -= l * w0[k];
-                s1 -= l * w1[k];
-                s2 -= l * w2[k];
-            }
-            let d = 1.0 / self.l[i * m + i];
-            w0[i] = s0 * d;
-            w1[i] = s1 * d;
-            w2[i] = s2 * d;
-        }
-        let w = &self.w;
-        let dot = |p: usize, q: usize| -> f64 {
-            w[p * m..(p + 1) * m]
-                .iter()
-                .zip(&w[q * m..(q + 1) * m])
-                .map(|(x, y)| x * y)
-                .sum()
-        };
-        let g = [
-            [1.0 + sign * dot(0, 0), sign * dot(0, 1), sign * dot(0, 2)],
-            [sign * dot(0, 1), 1.0 + sign * dot(1, 1), sign * dot(1, 2)],
-            [sign * dot(0, 2), sign * dot(1, 2), 1.0 + sign * dot(2, 2)],
-        ];
-        let det = g[0][0] * (g[1][1] * g[2][2] - g[1][2] * g[2][1])
-            - g[0][1] * (g[1][0] * g[2][2] - g[1][2] * g[2][0])
-            + g[0][2] * (g[1][0] * g[2][1] - g[1][1] * g[2][0]);
-        if det > 0.0 {
-            det.ln()
-        } else {
-            f64::NEG_INFINITY
-        }
-    }
-}
-
 /// `a` (m×m, either storage order: the result is symmetric) ± BᵀB for a 3×m row-major
 /// block `b`: the information of one pose added or taken away.
 pub(crate) fn add_outer(a: &mut [f64], m: usize, b: &[f64], sign: f64) {
@@ -194,33 +113,46 @@ pub(crate) fn add_outer(a: &mut [f64], m: usize, b: &[f64], sign: f64) {
     }
 }
 
+/// The ridge of a DETMAX start's information matrix (keeps it invertible while the
+/// selection is rank deficient; far below any pose's information).
+const DETMAX_RIDGE: f64 = 1e-9;
+
+/// The greedy selection's ridge: 1e-6 of the pool's mean squared block entry.
+fn greedy_ridge(pool: &Pool) -> f64 {
+    let scale = (0..pool.len())
+        .map(|i| pool.block(i).iter().map(|x| x * x).sum::<f64>())
+        .sum::<f64>()
+        / (pool.len().max(1) * pool.m) as f64;
+    1e-6 * scale.max(1e-300)
+}
+
 /// log det(JᵀJ) of a selection (a full recomputation, for checks and reports).
 pub fn log_det_of(pool: &Pool, poses: &[usize]) -> f64 {
-    let mut st = State::new(pool.m);
+    let mut info = Info::new(pool.m);
     for &i in poses {
-        st.update(pool.block(i), 1.0);
+        info.update(pool.block(i), 1.0);
     }
-    if st.factor() {
-        st.log_det()
+    if info.factor() {
+        info.log_det()
     } else {
         f64::NEG_INFINITY
     }
 }
 
 /// The add-score of every pool pose against the selection `poses` (log det ratio), for
-/// tests and diagnostics: `log det(A + BᵢᵀBᵢ) − log det(A)`.
+/// tests and diagnostics: `log det(A + BᵢᵀBᵢ) − log det(A)`, by the solves.
 pub fn add_scores(pool: &Pool, poses: &[usize]) -> Result<Vec<f64>> {
-    let mut st = State::new(pool.m);
+    let mut info = Info::new(pool.m);
     for &i in poses {
-        st.update(pool.block(i), 1.0);
+        info.update(pool.block(i), 1.0);
     }
-    if !st.factor() {
+    if !info.factor() {
         return Err(CoreError::Numerical {
             what: "the selection's information matrix is singular".into(),
         });
     }
     Ok((0..pool.len())
-        .map(|i| st.score(pool.block(i), 1.0))
+        .map(|i| info.score(pool.block(i), 1.0))
         .collect())
 }
 
@@ -258,21 +190,11 @@ fn random_start(members: &[Vec<usize>], quota: &[usize], rng: &mut StdRng) -> Ve
     sel
 }
 
-/// Factor the information matrix, or say that it lost positive definiteness.
-fn refactor(st: &mut State) -> Result<()> {
-    if st.factor() {
-        Ok(())
-    } else {
-        Err(CoreError::Numerical {
-            what: "DETMAX information matrix lost positive definiteness".into(),
-        })
-    }
-}
-
 /// Exchanges from the selection `sel` until the pose added is the one removed (or
-/// `max_exchanges`); `st` holds the selection's information matrix. Returns the count.
+/// `max_exchanges`); `info` holds the selection's information matrix. Returns the count.
 fn exchange(
-    st: &mut State,
+    info: &mut Info,
+    table: &mut ScoreTable,
     pool: &Pool,
     groups: usize,
     sel: &mut [usize],
@@ -282,9 +204,14 @@ fn exchange(
     for &i in sel.iter() {
         selected[i] = true;
     }
+    info.refactor()?;
+    table.fill(pool, info);
     let mut exchanges = 0;
     while exchanges < max_exchanges {
-        refactor(st)?;
+        // Here `info` holds the factor of the selection's A and `table` its scores.
+        if table.stale() {
+            table.fill(pool, info);
+        }
         // Add: the unselected pose that raises det most.
         let mut add = None;
         let mut add_score = f64::NEG_INFINITY;
@@ -292,33 +219,37 @@ fn exchange(
             if selected[i] || pool.group[i] >= groups {
                 continue;
             }
-            let s = st.score(pool.block(i), 1.0);
-            if s > add_score {
+            let s = table.add_score(i);
+            if better(s, add_score) {
                 add_score = s;
                 add = Some(i);
             }
         }
         let Some(add) = add else { break };
-        st.update(pool.block(add), 1.0);
-        refactor(st)?;
+        table.update(pool, info, add, 1.0)?;
+        info.update(pool.block(add), 1.0);
+        info.refactor()?;
         // Remove: among the group's selected poses and the new one, the least loss.
         let g = pool.group[add];
         let mut rem = add;
-        let mut rem_score = st.score(pool.block(add), -1.0);
+        let mut rem_score = table.remove_score(add);
         for &j in sel.iter() {
             if pool.group[j] != g {
                 continue;
             }
-            let s = st.score(pool.block(j), -1.0);
-            if s > rem_score {
+            let s = table.remove_score(j);
+            if better(s, rem_score) {
                 rem_score = s;
                 rem = j;
             }
         }
-        st.update(pool.block(rem), -1.0);
         if rem == add {
+            info.update(pool.block(rem), -1.0);
             break;
         }
+        table.update(pool, info, rem, -1.0)?;
+        info.update(pool.block(rem), -1.0);
+        info.refactor()?;
         selected[add] = true;
         selected[rem] = false;
         if let Some(pos) = sel.iter().position(|&j| j == rem) {
@@ -327,6 +258,81 @@ fn exchange(
         exchanges += 1;
     }
     Ok(exchanges)
+}
+
+/// One start: exchanges from its first selection, and the selection's log det.
+fn run_start(
+    pool: &Pool,
+    groups: usize,
+    mut sel: Vec<usize>,
+    max_exchanges: usize,
+) -> Result<Selection> {
+    let mut info = Info::new(pool.m);
+    info.reset(DETMAX_RIDGE);
+    for &i in &sel {
+        info.update(pool.block(i), 1.0);
+    }
+    let mut table = ScoreTable::new(pool);
+    let exchanges = exchange(&mut info, &mut table, pool, groups, &mut sel, max_exchanges)?;
+    let log_det = log_det_of(pool, &sel);
+    Ok(Selection {
+        poses: sel,
+        log_det,
+        exchanges,
+    })
+}
+
+/// Every start from its first selection, on up to `workers` threads; the results in start
+/// order (so the choice among them does not depend on which thread finished first).
+/// `progress(done, starts)` is called on the calling thread.
+fn run_starts(
+    pool: &Pool,
+    groups: usize,
+    firsts: &[Vec<usize>],
+    max_exchanges: usize,
+    workers: usize,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Result<Selection>> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let starts = firsts.len();
+    progress(0, starts);
+    if workers <= 1 {
+        return firsts
+            .iter()
+            .enumerate()
+            .map(|(k, sel)| {
+                let r = run_start(pool, groups, sel.clone(), max_exchanges);
+                progress(k + 1, starts);
+                r
+            })
+            .collect();
+    }
+    let mut out: Vec<Option<Result<Selection>>> = (0..starts).map(|_| None).collect();
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            let (tx, next) = (tx.clone(), &next);
+            s.spawn(move || {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    if k >= starts {
+                        break;
+                    }
+                    let r = run_start(pool, groups, firsts[k].clone(), max_exchanges);
+                    if tx.send((k, r)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        for (done, (k, r)) in rx.iter().enumerate() {
+            out[k] = Some(r);
+            progress(done + 1, starts);
+        }
+    });
+    out.into_iter().flatten().collect()
 }
 
 /// Choose `quota[g]` poses of every group g by DETMAX.
@@ -345,64 +351,60 @@ pub fn detmax(
             parameters: m,
         });
     }
-    let mut rng = StdRng::seed_from_u64(opts.seed);
-    let mut best: Option<Selection> = None;
-    let mut st = State::new(m);
-    let ridge = 1e-9;
+    // The first start is the greedy selection (so DETMAX is never worse than greedy), the
+    // others random within the quotas, drawn in start order from the seed.
     let starts = opts.starts.max(1);
+    let mut rng = StdRng::seed_from_u64(opts.seed);
+    let mut firsts = Vec::with_capacity(starts);
     for start in 0..starts {
-        progress(start, starts);
-        // The first start is the greedy selection (so DETMAX is never worse than greedy),
-        // the others random within the quotas.
-        let mut sel: Vec<usize> = if start == 0 && opts.greedy_start {
+        firsts.push(if start == 0 && opts.greedy_start {
             greedy(pool, quota)?.poses
         } else {
             random_start(&members, quota, &mut rng)
-        };
-        st.a.iter_mut().for_each(|x| *x = 0.0);
-        for i in 0..m {
-            st.a[i * m + i] = ridge;
-        }
-        for &i in &sel {
-            st.update(pool.block(i), 1.0);
-        }
-        let exchanges = exchange(&mut st, pool, quota.len(), &mut sel, opts.max_exchanges)?;
-        let log_det = log_det_of(pool, &sel);
-        if best.as_ref().is_none_or(|b| log_det > b.log_det) {
-            best = Some(Selection {
-                poses: sel,
-                log_det,
-                exchanges,
-            });
+        });
+    }
+    let workers = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let results = run_starts(
+        pool,
+        quota.len(),
+        &firsts,
+        opts.max_exchanges,
+        workers.min(starts),
+        progress,
+    );
+    let mut best: Option<Selection> = None;
+    for r in results {
+        let s = r?;
+        if best.as_ref().is_none_or(|b| s.log_det > b.log_det) {
+            best = Some(s);
         }
     }
-    progress(starts, starts);
     best.ok_or(CoreError::Numerical {
         what: "DETMAX found no selection".into(),
     })
 }
 
-/// Greedy selection (for comparison with DETMAX): starting from nothing (a tiny ridge),
-/// repeatedly add the pose that raises det most among the groups still under quota.
+/// Greedy selection (for comparison with DETMAX, and DETMAX's first start): starting from
+/// nothing (a tiny ridge), repeatedly add the pose that raises det most among the groups
+/// still under quota.
 pub fn greedy(pool: &Pool, quota: &[usize]) -> Result<Selection> {
-    let m = pool.m;
-    let mut st = State::new(m);
-    let scale = (0..pool.len())
-        .map(|i| pool.block(i).iter().map(|x| x * x).sum::<f64>())
-        .sum::<f64>()
-        / (pool.len().max(1) * m) as f64;
-    for i in 0..m {
-        st.a[i * m + i] = 1e-6 * scale.max(1e-300);
+    let not_pd = || CoreError::Numerical {
+        what: "greedy information matrix not positive definite".into(),
+    };
+    let mut info = Info::new(pool.m);
+    info.reset(greedy_ridge(pool));
+    if !info.factor() {
+        return Err(not_pd());
     }
+    let mut table = ScoreTable::new(pool);
+    table.fill(pool, &mut info);
     let mut left = quota.to_vec();
     let mut selected = vec![false; pool.len()];
     let mut sel = Vec::new();
     let n: usize = quota.iter().sum();
     while sel.len() < n {
-        if !st.factor() {
-            return Err(CoreError::Numerical {
-                what: "greedy information matrix not positive definite".into(),
-            });
+        if table.stale() {
+            table.fill(pool, &mut info);
         }
         let mut best = None;
         let mut best_score = f64::NEG_INFINITY;
@@ -411,8 +413,8 @@ pub fn greedy(pool: &Pool, quota: &[usize]) -> Result<Selection> {
             if selected[i] || g >= left.len() || left[g] == 0 {
                 continue;
             }
-            let s = st.score(pool.block(i), 1.0);
-            if s > best_score {
+            let s = table.add_score(i);
+            if better(s, best_score) {
                 best_score = s;
                 best = Some(i);
             }
@@ -422,7 +424,20 @@ pub fn greedy(pool: &Pool, quota: &[usize]) -> Result<Selection> {
                 reason: "not enough candidate poses for the per-ball quota".into(),
             });
         };
-        st.update(pool.block(i), 1.0);
+        // While the selection is rank deficient, A is the ridge in some directions and the
+        // Gᵢ are huge there: an update would subtract nearly equal numbers, so the table is
+        // filled from the new factor instead (as the solves would score).
+        let deficient = 3 * sel.len() < pool.m;
+        if !deficient {
+            table.update(pool, &mut info, i, 1.0)?;
+        }
+        info.update(pool.block(i), 1.0);
+        if !info.factor() {
+            return Err(not_pd());
+        }
+        if deficient {
+            table.fill(pool, &mut info);
+        }
         selected[i] = true;
         left[pool.group[i]] -= 1;
         sel.push(i);
