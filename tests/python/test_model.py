@@ -295,3 +295,18 @@ def test_many_writes_into_a_callers_array(thesis_path: Path, method: str, row: t
         f(q, out=strided)
     with pytest.raises(TypeError):
         f(q, out=np.zeros((7, *row), dtype=np.float32))
+
+
+@pytest.mark.parametrize("method,single", [("fk_many", "fk"), ("holding_torques_many", "holding_torques")])
+def test_a_batch_large_enough_to_split_over_the_cores_equals_pose_by_pose(
+    thesis_path: Path, method: str, single: str
+) -> None:
+    """Large batches run on every core (trical-core `batch`): each row is still exactly
+    the single-pose call's, the first and the last pose of every part included."""
+    robot = trical.Robot.from_toml(thesis_path)
+    q = np.random.default_rng(5).uniform(-150.0, 150.0, (3 * 4096 + 11, 6))
+    many = getattr(robot, method)(q)
+    one = getattr(robot, single)
+    rows = sorted({0, 1, len(q) - 1, *range(4095, len(q), 4096), *range(4096, len(q), 4096), *range(0, len(q), 997)})
+    for k in rows:
+        np.testing.assert_array_equal(many[k], one(q[k]), err_msg=f"row {k}")

@@ -6,6 +6,7 @@
 pub mod accuracy;
 pub mod approach;
 pub mod artifact;
+pub mod batch;
 pub mod cell_layout;
 pub mod chain;
 pub mod collision;

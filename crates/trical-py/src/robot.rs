@@ -12,7 +12,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use trical_core::params::NAMES;
-use trical_core::{Chain, IkSolution, ParamId, RobotModel, Workspace};
+use trical_core::{Chain, IkSolution, ParamId, RobotModel, Workspace, batch};
 
 use crate::convert::{
     config_strs, frame_to_array, joint_rows_from_deg, joints_from_deg, joints_to_deg,
@@ -162,13 +162,14 @@ impl Robot {
     fn fk<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = joints_from_deg(&q_deg.as_array(), "q_deg")?;
         let mut ws = Workspace::new();
-        let tcp = self.chain.fk(&q, &mut ws);
+        let tcp = self.chain.pose(&q, &mut ws);
         Ok(frame_to_array(&tcp).into_pyarray(py))
     }
 
     /// Forward kinematics of many joint vectors: `q_deg` is (N, 6) in degrees, the result
     /// (N, 4, 4) world → TCP transforms in mm, compliance applied. Runs without the GIL.
-    /// A rigid model skips the torque pass (`Chain::pose`). `out`: a C-contiguous,
+    /// A rigid model skips the torque pass (`Chain::pose`); batches of many thousand poses
+    /// are split over the cores (the same numbers either way). `out`: a C-contiguous,
     /// writeable (N, 4, 4) float64 array to write into and return (no allocation).
     #[pyo3(signature = (q_deg, *, out=None))]
     fn fk_many<'py>(
@@ -188,10 +189,7 @@ impl Robot {
             let mut rw = out.try_readwrite().map_err(|e| out_err(&e.to_string()))?;
             let buf = out_slice(&mut rw, &[n, 4, 4])?;
             py.detach(move || {
-                let mut ws = Workspace::new();
-                for (q, o) in qs.iter().zip(buf.chunks_exact_mut(16)) {
-                    write_frame(&chain.pose(q, &mut ws), o);
-                }
+                batch::poses_row_major(&chain, &qs, buf, batch::available_threads());
             });
         }
         Ok(out)
@@ -251,10 +249,7 @@ impl Robot {
             let mut rw = out.try_readwrite().map_err(|e| out_err(&e.to_string()))?;
             let buf = out_slice(&mut rw, &[n, 6])?;
             py.detach(move || {
-                let mut ws = Workspace::new();
-                for (q, o) in qs.iter().zip(buf.chunks_exact_mut(6)) {
-                    o.copy_from_slice(&chain.holding_torques(q, &mut ws));
-                }
+                batch::holding_torques(&chain, &qs, buf, batch::available_threads());
             });
         }
         Ok(out)

@@ -11,7 +11,7 @@
 //! One exchange adds the pool pose that raises det most, then removes, among the selected
 //! poses of the same ball (so every ball keeps its quota), the one whose loss hurts least;
 //! it stops when the pose just added is the one removed. det never decreases. A score
-//! from scratch costs three triangular solves, O(m²); [`score_table`] keeps every
+//! from scratch costs three triangular solves, O(m²); the score table keeps every
 //! candidate's 3×3 Bᵢ A⁻¹ Bᵢᵀ current by rank-3 updates instead (one matrix product of
 //! the pool, 9m a candidate), which makes the same choices (tested against the solves).
 //! The first start is the greedy selection, the others random; the random starts are
