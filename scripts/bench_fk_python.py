@@ -41,6 +41,7 @@ import trical
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "data" / "robots" / "kr6-r700-sixx.toml"
+THESIS = MODEL.parent / "kr6-r700-sixx-thesis.toml"
 
 
 def frame(spec: dict[str, Any]) -> np.ndarray:
@@ -115,6 +116,15 @@ def main() -> None:
     rows: list[tuple[str, float]] = []
     t, ours = timed(lambda: robot.fk_many(q_deg), args.repeat)
     rows.append(("trical `Robot.fk_many` (Rust, GIL released)", t))
+    # The thesis model with joint compliance (rtb has none to compare with): each pose
+    # then needs the holding torques and a second chain pass. Checked against the scalar
+    # single-pose `Robot.fk` on a sample.
+    stiff = trical.Robot.from_toml(THESIS)
+    stiff.fk_many(q_deg[:100])
+    t_c, comp = timed(lambda: stiff.fk_many(q_deg), args.repeat)
+    sample = range(0, args.n, max(1, args.n // 500))
+    check("Robot.fk (thesis model)", comp[list(sample)], np.stack([stiff.fk(q_deg[k]) for k in sample]))
+    rows.append(("trical `Robot.fk_many`, thesis model **with compliance**", t_c))
 
     t, ref = timed(lambda: ets.eval(q_rad, base_a, tool_a), args.repeat)
     check("rtb ETS.eval", ours, np.asarray(ref).reshape(-1, 4, 4))
@@ -132,13 +142,17 @@ def main() -> None:
     base = rows[0][1]
     print(
         f"FK of {args.n} random joint sets, {model['name']}, all results agree to 1e-9 mm / 1e-12; "
-        f"Python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}"
+        f"Python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+        f"trical kernels on {trical.SIMD}"
     )
     print()
     print("| implementation | total s | ns per pose | ratio to trical |")
     print("|---|---:|---:|---:|")
     for name, t in rows:
         print(f"| {name} | {t:.4f} | {t / args.n * 1e9:.0f} | {t / base:.1f}× |")
+    ets_t = rows[2][1]
+    print()
+    print(f"rtb `ETS.eval` (rigid) per pose / trical `fk_many` with compliance per pose: {ets_t / t_c:.1f}×")
 
 
 if __name__ == "__main__":

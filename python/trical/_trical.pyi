@@ -18,6 +18,7 @@ from typing_extensions import TypeAlias
 __all__ = [
     "__version__",
     "PARAMETER_NAMES",
+    "SIMD",
     "DEFAULT_SIGMA_BALL_MM",
     "DEFAULT_SIGMA_POINT_MM",
     "Robot",
@@ -66,6 +67,11 @@ _Path: TypeAlias = str | os.PathLike[str]
 
 __version__: str
 """The version of the native module (the workspace's crate version)."""
+
+SIMD: str
+"""The instruction set the batch kernels (:meth:`Robot.fk_many`,
+:meth:`Robot.holding_torques_many`) run on, chosen at import from this CPU:
+``"avx2+fma (4 lanes)"``, ``"sse4.2 (2 lanes)"`` or ``"scalar"``."""
 
 PARAMETER_NAMES: tuple[str, ...]
 """The 72 parameter names in vector order (see :meth:`Robot.parameters`)."""

@@ -49,11 +49,16 @@ def test_fk_many_matches_rtb_mdh(model_path: Path, rng: np.random.Generator) -> 
 
 
 def test_fk_single_matches_fk_many(model_path: Path, rng: np.random.Generator) -> None:
+    """fk is the scalar reference; fk_many runs on SIMD lanes (trical.SIMD) with its own
+    sin/cos: the same poses to 1e-9 mm and 1e-12 in the rotation."""
     robot = trical.Robot.from_toml(model_path)
     q = random_q_deg(load_toml(model_path), rng, 50)
     many = robot.fk_many(q)
     for qi, ti in zip(q, many):
-        np.testing.assert_array_equal(robot.fk(qi), ti)
+        single = robot.fk(qi)
+        np.testing.assert_allclose(single[:3, 3], ti[:3, 3], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(single[:3, :3], ti[:3, :3], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(single[3], ti[3])
         frames = robot.link_frames(qi)
         assert frames.shape == (7, 4, 4)
 
@@ -126,7 +131,9 @@ def test_fk_many_empty_and_threads(nominal_path: Path, rng: np.random.Generator)
 def test_fk_many_accepts_any_layout(nominal_path: Path, layout: str) -> None:
     robot = trical.Robot.from_toml(nominal_path)
     q = np.array([[0, -90, 90, 0, 45, 0], [10, -80, 70, 20, 30, 40], [1, 2, 3, 4, 5, 6]], dtype=float)
-    expected = np.stack([robot.fk(qi) for qi in q])
+    # Every layout is converted to the same rows first: the same bits as C order.
+    expected = robot.fk_many(np.ascontiguousarray(q))
+    np.testing.assert_allclose(expected, np.stack([robot.fk(qi) for qi in q]), rtol=0, atol=1e-9)
     arg: object
     if layout == "C":
         arg = np.ascontiguousarray(q)
@@ -141,3 +148,24 @@ def test_fk_many_accepts_any_layout(nominal_path: Path, layout: str) -> None:
     else:
         arg = q.astype(np.int64)
     np.testing.assert_allclose(robot.fk_many(arg), expected, rtol=0, atol=0)
+
+
+def test_fk_reads_any_six_vector_and_refuses_non_finite(nominal_path: Path) -> None:
+    """fk reads a contiguous float64 (6,) array in place and converts anything else: the
+    same pose from a list, ints, float32, a strided view; NaN and a wrong shape refused,
+    naming the argument."""
+    robot = trical.Robot.from_toml(nominal_path)
+    q = np.array([10.0, -80.0, 70.0, 20.0, 30.0, 40.0])
+    want = robot.fk(q)
+    big = np.zeros(12)
+    big[::2] = q
+    for arg in (q.tolist(), q.astype(np.int64), q.astype(np.float32), big[::2], tuple(q)):
+        np.testing.assert_array_equal(robot.fk(arg), want)
+    bad = q.copy()
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match=r"q_deg\[3\].*not finite"):
+        robot.fk(bad)
+    with pytest.raises(ValueError, match=r"q_deg.*\(6,\)"):
+        robot.fk(np.zeros(7))
+    with pytest.raises(TypeError, match="q_deg"):
+        robot.fk("not joints")

@@ -30,7 +30,9 @@ def test_holding_torques_match_pinocchio(model_path: Path, rng: np.random.Genera
     ours = np.stack([robot.holding_torques(qi) for qi in q])
     err = np.abs(ours - ref).max()
     assert err < TOL_NM, f"holding torques differ from pinocchio by {err:.3e} N·m"
-    np.testing.assert_array_equal(robot.holding_torques_many(q), ours)
+    # The batch runs on SIMD lanes (trical.SIMD) with its own sin/cos: the scalar path's
+    # numbers to rounding, not to the bit.
+    np.testing.assert_allclose(robot.holding_torques_many(q), ours, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize(

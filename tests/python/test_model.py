@@ -301,12 +301,16 @@ def test_many_writes_into_a_callers_array(thesis_path: Path, method: str, row: t
 def test_a_batch_large_enough_to_split_over_the_cores_equals_pose_by_pose(
     thesis_path: Path, method: str, single: str
 ) -> None:
-    """Large batches run on every core (trical-core `batch`): each row is still exactly
-    the single-pose call's, the first and the last pose of every part included."""
+    """Large batches run on every core (trical-core `batch`) and on SIMD lanes
+    (trical.SIMD): each row is still the single-pose call's, the scalar reference, to
+    rounding (1e-9 mm, 1e-9 N·m, 1e-12 in rotations), the first and the last pose of
+    every part included."""
     robot = trical.Robot.from_toml(thesis_path)
     q = np.random.default_rng(5).uniform(-150.0, 150.0, (3 * 4096 + 11, 6))
     many = getattr(robot, method)(q)
     one = getattr(robot, single)
     rows = sorted({0, 1, len(q) - 1, *range(4095, len(q), 4096), *range(4096, len(q), 4096), *range(0, len(q), 997)})
     for k in rows:
-        np.testing.assert_array_equal(many[k], one(q[k]), err_msg=f"row {k}")
+        np.testing.assert_allclose(many[k], one(q[k]), rtol=0, atol=1e-9, err_msg=f"row {k}")
+        if method == "fk_many":
+            np.testing.assert_allclose(many[k][:3, :3], one(q[k])[:3, :3], rtol=0, atol=1e-12)

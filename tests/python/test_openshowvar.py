@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Iterator
+from typing import Any, Iterator
 
 import numpy as np
 import pytest
@@ -57,24 +57,29 @@ def test_reads_ov_pro_and_writes_trical_vel(controller: tuple[str, int]) -> None
         client.close()
 
 
-def test_a_ptp_through_the_krl_contract(controller: tuple[str, int]) -> None:
+def ptp(client: Any, target: str) -> None:
+    """One PTP move through the KRL contract (TRICAL_AXIS, _VEL, _CMD, _SEQ, then wait
+    for TRICAL_ACK), asserting that the controller reports no error."""
     import time
 
+    seq = int(client.read("TRICAL_SEQ", debug=False))
+    assert client.write("TRICAL_AXIS", target, debug=False)
+    assert client.write("TRICAL_VEL", "100", debug=False) == b"100"
+    assert client.write("TRICAL_CMD", "1", debug=False) == b"1"
+    assert client.write("TRICAL_SEQ", str(seq + 1), debug=False) == str(seq + 1).encode()
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        if client.read("TRICAL_ACK", debug=False) == str(seq + 1).encode():
+            break
+        time.sleep(0.01)
+    assert client.read("TRICAL_ERR", debug=False) == b"0"
+
+
+def test_a_ptp_through_the_krl_contract(controller: tuple[str, int]) -> None:
     ip, port = controller
     client = py_openshowvar.openshowvar(ip, port)
     try:
-        seq = int(client.read("TRICAL_SEQ", debug=False))
-        target = "{E6AXIS: A1 5.0, A2 -85.0, A3 80.0, A4 0.0, A5 40.0, A6 0.0}"
-        assert client.write("TRICAL_AXIS", target, debug=False)
-        assert client.write("TRICAL_VEL", "100", debug=False) == b"100"
-        assert client.write("TRICAL_CMD", "1", debug=False) == b"1"
-        assert client.write("TRICAL_SEQ", str(seq + 1), debug=False) == str(seq + 1).encode()
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline:
-            if client.read("TRICAL_ACK", debug=False) == str(seq + 1).encode():
-                break
-            time.sleep(0.01)
-        assert client.read("TRICAL_ERR", debug=False) == b"0"
+        ptp(client, "{E6AXIS: A1 5.0, A2 -85.0, A3 80.0, A4 0.0, A5 40.0, A6 0.0}")
         axis = client.read("$AXIS_ACT", debug=False).decode()
         # The controller reports the arm where its encoders see it: at the target within
         # the simulated repeatability (σ 1e-3° per joint), so within the campaign's
@@ -97,6 +102,9 @@ def test_the_served_arm_stands_where_the_controller_says(
     ip, port = controller
     client = py_openshowvar.openshowvar(ip, port)
     try:
+        # A move of its own (under pytest-xdist the other tests' moves may run in
+        # another process, on another cell): the arm then stands off the command.
+        ptp(client, "{E6AXIS: A1 -5.0, A2 -80.0, A3 75.0, A4 10.0, A5 35.0, A6 5.0}")
         axis = client.read("$AXIS_ACT", debug=False).decode()
     finally:
         client.close()

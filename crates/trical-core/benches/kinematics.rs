@@ -1,10 +1,12 @@
 //! Criterion benchmarks of the hot kinematics: FK to the TCP with compliance, analytic IK
-//! (spherical wrist and UR), numerical IK on a calibrated model, holding torques. Goals
-//! (issue 2): FK ≤ 200 ns, analytic IK (all solutions) ≤ 2 µs. Results go to BENCHMARKS.md.
+//! (spherical wrist and UR), numerical IK on a calibrated model, holding torques; batch FK
+//! per pose on every instruction set this CPU has (issue 17). Goals (issue 2): FK ≤ 200 ns,
+//! analytic IK (all solutions) ≤ 2 µs. Results go to BENCHMARKS.md.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use trical_core::simd::{self, Isa};
 use trical_core::{Chain, RobotModel, Workspace};
 
 fn load(rel: &str) -> Chain {
@@ -94,6 +96,21 @@ fn bench(c: &mut Criterion) {
             black_box(ur.ik_analytic(black_box(&targets_ur[k])).ok())
         })
     });
+    // Batch FK on one thread, 1024 poses a call: time per call / 1024 is the time per pose.
+    let mut out = vec![0.0; 16 * qs.len()];
+    let mut tau = vec![0.0; 6 * qs.len()];
+    for isa in Isa::available() {
+        let name = isa.name();
+        c.bench_function(&format!("batch_1024_poses_with_compliance [{name}]"), |b| {
+            b.iter(|| simd::poses_row_major(&thesis, black_box(&qs), &mut out, isa))
+        });
+        c.bench_function(&format!("batch_1024_poses_rigid [{name}]"), |b| {
+            b.iter(|| simd::poses_row_major(&nominal, black_box(&qs), &mut out, isa))
+        });
+        c.bench_function(&format!("batch_1024_holding_torques [{name}]"), |b| {
+            b.iter(|| simd::holding_torques(&thesis, black_box(&qs), &mut tau, isa))
+        });
+    }
 }
 
 criterion_group!(benches, bench);

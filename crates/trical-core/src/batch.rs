@@ -1,11 +1,12 @@
-//! Many joint sets at once: TCP poses and holding torques of a batch, split over the
-//! machine's cores when the batch is large. Every pose is computed by the scalar path
-//! ([`Chain::pose`], [`Chain::holding_torques`]) with one workspace per thread, so the
-//! numbers are the same bits whatever the split.
+//! Many joint sets at once: TCP poses and holding torques of a batch, on the SIMD lanes
+//! of [`crate::simd`] and split over the machine's cores when the batch is large. Each
+//! thread's part is a contiguous run of poses computed as one thread would compute it,
+//! so the numbers are the same bits whatever the split.
 
 use std::num::NonZero;
 
-use crate::chain::{Chain, Joints, Workspace};
+use crate::chain::{Chain, Joints};
+use crate::simd::{self, Isa};
 
 /// Batches smaller than this many poses a thread stay on the calling thread: starting a
 /// thread costs about as much as a hundred poses, and a batch's split must pay for it.
@@ -29,7 +30,9 @@ where
         f(qs, out);
         return;
     }
-    let per = n.div_ceil(threads);
+    // Whole lane groups a thread, so that each pose sits in the same group (SIMD or the
+    // scalar tail) as on one thread.
+    let per = n.div_ceil(threads).next_multiple_of(simd::MAX_LANES);
     std::thread::scope(|s| {
         for (q, o) in qs.chunks(per).zip(out.chunks_mut(per * width)) {
             let f = &f;
@@ -39,32 +42,25 @@ where
 }
 
 /// The TCP of every joint set, 16 row-major values of its 4×4 homogeneous matrix (mm) a
-/// pose, into `out` (as many poses as both hold). No torque pass for a rigid model.
-pub fn poses_row_major(chain: &Chain, qs: &[Joints], out: &mut [f64], threads: usize) {
+/// pose, into `out` (as many poses as both hold), on instruction set `isa`
+/// ([`Isa::detect`] for the fastest). No torque pass for a rigid model.
+pub fn poses_row_major(chain: &Chain, qs: &[Joints], out: &mut [f64], threads: usize, isa: Isa) {
     split(qs, out, 16, threads, |qs, out| {
-        let mut ws = Workspace::new();
-        for (q, o) in qs.iter().zip(out.chunks_exact_mut(16)) {
-            for (k, row) in chain.pose(q, &mut ws).to_rows().iter().enumerate() {
-                o[4 * k..4 * k + 4].copy_from_slice(row);
-            }
-        }
+        simd::poses_row_major(chain, qs, out, isa)
     });
 }
 
 /// The holding torques of every joint set (N·m, six a pose) into `out`.
-pub fn holding_torques(chain: &Chain, qs: &[Joints], out: &mut [f64], threads: usize) {
+pub fn holding_torques(chain: &Chain, qs: &[Joints], out: &mut [f64], threads: usize, isa: Isa) {
     split(qs, out, 6, threads, |qs, out| {
-        let mut ws = Workspace::new();
-        for (q, o) in qs.iter().zip(out.chunks_exact_mut(6)) {
-            o.copy_from_slice(&chain.holding_torques(q, &mut ws));
-        }
+        simd::holding_torques(chain, qs, out, isa)
     });
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::RobotModel;
+    use crate::{RobotModel, Workspace};
 
     #[test]
     fn a_split_batch_gives_the_same_bits_as_one_thread() {
@@ -77,17 +73,27 @@ mod tests {
         let qs: Vec<Joints> = (0..n)
             .map(|k| std::array::from_fn(|j| ((k * 7 + j * 13) % 360) as f64 * 0.017 - 3.0))
             .collect();
-        let (mut one, mut many) = (vec![0.0; 16 * n], vec![0.0; 16 * n]);
-        poses_row_major(&chain, &qs, &mut one, 1);
-        poses_row_major(&chain, &qs, &mut many, 3);
-        assert_eq!(one, many);
         let mut ws = Workspace::new();
-        let last = chain.fk(&qs[n - 1], &mut ws).to_rows();
-        assert_eq!(&one[16 * (n - 1)..], last.as_flattened());
-        let (mut one, mut many) = (vec![0.0; 6 * n], vec![0.0; 6 * n]);
-        holding_torques(&chain, &qs, &mut one, 1);
-        holding_torques(&chain, &qs, &mut many, 4);
-        assert_eq!(one, many);
-        assert_eq!(&one[..6], &chain.holding_torques(&qs[0], &mut ws));
+        for isa in Isa::available() {
+            let (mut one, mut many) = (vec![0.0; 16 * n], vec![0.0; 16 * n]);
+            poses_row_major(&chain, &qs, &mut one, 1, isa);
+            poses_row_major(&chain, &qs, &mut many, 3, isa);
+            assert!(
+                one == many,
+                "{}: poses differ between 1 and 3 threads",
+                isa.name()
+            );
+            // n is odd: the last pose is a lane group's tail, on the scalar path.
+            let last = chain.fk(&qs[n - 1], &mut ws).to_rows();
+            assert_eq!(&one[16 * (n - 1)..], last.as_flattened());
+            let (mut one, mut many) = (vec![0.0; 6 * n], vec![0.0; 6 * n]);
+            holding_torques(&chain, &qs, &mut one, 1, isa);
+            holding_torques(&chain, &qs, &mut many, 4, isa);
+            assert!(
+                one == many,
+                "{}: torques differ between 1 and 4 threads",
+                isa.name()
+            );
+        }
     }
 }

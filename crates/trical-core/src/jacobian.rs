@@ -186,7 +186,13 @@ impl Chain {
             jw.rigid = jw.fk.frames;
             self.prepare_mass_moments(jw);
         }
-        let tcp = self.fk(q, &mut jw.fk);
+        // The torques are read by the compliance columns (τ_j ∂P/∂θ_j); without those a
+        // rigid model's pose needs no torque pass.
+        let tcp = if params.iter().any(|p| matches!(p.kind(), ParamKind::C(_))) {
+            self.fk(q, &mut jw.fk)
+        } else {
+            self.pose(q, &mut jw.fk)
+        };
         let p = tcp.transform_point(r);
         let d = &jw.fk.frames;
         let tool_world = d[6] * self.tool;

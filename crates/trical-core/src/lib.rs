@@ -30,6 +30,7 @@ pub mod prior;
 pub mod robust;
 pub mod serial_chain;
 pub mod sim;
+pub mod simd;
 pub mod term_selection;
 pub mod tracker;
 pub mod validate;

@@ -2,7 +2,9 @@
 //! core's joint vectors (radians) and frames, and back.
 
 use numpy::ndarray::{Array1, Array2, ArrayViewD, Ix2};
-use pyo3::exceptions::PyValueError;
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
 use pyo3::{PyErr, PyResult};
 use trical_core::{Config, Elbow, Frame, Joints, Shoulder, Wrist};
 
@@ -35,14 +37,36 @@ pub fn joints_from_deg(q: &ArrayViewD<'_, f64>, what: &str) -> PyResult<Joints> 
             shape_str(q.shape())
         )));
     }
+    joints_from_deg_values(q.iter(), what)
+}
+
+/// Six joint values in degrees to radians; NaN and ±inf are refused.
+fn joints_from_deg_values<'a>(q: impl Iterator<Item = &'a f64>, what: &str) -> PyResult<Joints> {
     let mut out = [0.0; 6];
-    for (i, v) in q.iter().enumerate() {
+    for (i, v) in q.take(6).enumerate() {
         if !v.is_finite() {
             return Err(not_finite(what, &format!("[{i}]"), *v));
         }
         out[i] = v.to_radians();
     }
     Ok(out)
+}
+
+/// A `(6,)` joint argument in degrees, to radians. A C-contiguous float64 numpy array is
+/// read in place (the hot loop of a notebook calls `fk` pose by pose with one); anything
+/// else is converted as numpy converts it, and checked by [`joints_from_deg`].
+pub fn joints_arg(q: &Bound<'_, PyAny>, what: &str) -> PyResult<Joints> {
+    if let Ok(a) = q.cast::<PyArray1<f64>>()
+        && let Ok(ro) = a.try_readonly()
+        && let Ok(values) = ro.as_slice()
+        && values.len() == 6
+    {
+        return joints_from_deg_values(values.iter(), what);
+    }
+    let arr: crate::robot::ArrayIn<'_> = q
+        .extract()
+        .map_err(|e| PyTypeError::new_err(format!("{what}: {e}")))?;
+    joints_from_deg(&arr.as_array(), what)
 }
 
 /// N joint vectors in degrees (shape `(N, 6)`) to radians; NaN and ±inf are refused.

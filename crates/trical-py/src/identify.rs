@@ -88,7 +88,8 @@ fn pipeline_err(e: CalibrationError) -> PyErr {
 pub struct IdentifyResult {
     robot: Py<Robot>,
     id: Identification,
-    report_json: String,
+    /// Serialised when asked for (`report`, `report_json`): most callers read the numbers.
+    report: trical_io::report::Report,
 }
 
 impl IdentifyResult {
@@ -225,12 +226,12 @@ impl IdentifyResult {
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         py.import("json")?
             .getattr("loads")?
-            .call1((self.report_json.as_str(),))
+            .call1((self.report.to_json(),))
     }
 
     /// The identification report as JSON text (the `report.json` format).
     fn report_json(&self) -> String {
-        self.report_json.clone()
+        self.report.to_json()
     }
 
     /// One dict per identified parameter: `{"name", "unit", "nominal", "identified",
@@ -351,12 +352,11 @@ pub fn identify_py(
     let cal = py
         .detach(|| calibration::calibrate_data(&data, &settings))
         .map_err(pipeline_err)?;
-    let report_json = cal.report.to_json();
     let id = cal.identification;
     let robot = Py::new(py, Robot::from_model(id.model.clone()))?;
     Ok(IdentifyResult {
         robot,
         id,
-        report_json,
+        report: cal.report,
     })
 }

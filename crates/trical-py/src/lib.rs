@@ -50,6 +50,7 @@ pub use validate::Validation;
 fn _trical(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("SIMD", trical_core::simd::Isa::detect().name())?;
     m.add(
         "PARAMETER_NAMES",
         pyo3::types::PyTuple::new(py, trical_core::params::NAMES)?,

@@ -12,10 +12,11 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use trical_core::params::NAMES;
+use trical_core::simd::Isa;
 use trical_core::{Chain, IkSolution, ParamId, RobotModel, Workspace, batch};
 
 use crate::convert::{
-    config_strs, frame_to_array, joint_rows_from_deg, joints_from_deg, joints_to_deg,
+    config_strs, frame_to_array, joint_rows_from_deg, joints_arg, joints_from_deg, joints_to_deg,
     pose_to_frame, write_frame,
 };
 use crate::errors::{core_err, io_err, model_err};
@@ -159,8 +160,12 @@ impl Robot {
 
     /// Forward kinematics: the world → TCP transform of joint values `q_deg` (6 values,
     /// degrees) as a (4, 4) homogeneous matrix, translation in mm, joint compliance applied.
-    fn fk<'py>(&self, py: Python<'py>, q_deg: ArrayIn<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = joints_from_deg(&q_deg.as_array(), "q_deg")?;
+    fn fk<'py>(
+        &self,
+        py: Python<'py>,
+        q_deg: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = joints_arg(q_deg, "q_deg")?;
         let mut ws = Workspace::new();
         let tcp = self.chain.pose(&q, &mut ws);
         Ok(frame_to_array(&tcp).into_pyarray(py))
@@ -180,6 +185,7 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let qs = joint_rows_from_deg(&q_deg.as_array(), "q_deg")?;
         let chain = self.chain;
+        let isa = Isa::detect();
         let n = qs.len();
         let out = match out {
             Some(a) => a,
@@ -189,7 +195,7 @@ impl Robot {
             let mut rw = out.try_readwrite().map_err(|e| out_err(&e.to_string()))?;
             let buf = out_slice(&mut rw, &[n, 4, 4])?;
             py.detach(move || {
-                batch::poses_row_major(&chain, &qs, buf, batch::available_threads());
+                batch::poses_row_major(&chain, &qs, buf, batch::available_threads(), isa);
             });
         }
         Ok(out)
@@ -240,6 +246,7 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let qs = joint_rows_from_deg(&q_deg.as_array(), "q_deg")?;
         let chain = self.chain;
+        let isa = Isa::detect();
         let n = qs.len();
         let out = match out {
             Some(a) => a,
@@ -249,7 +256,7 @@ impl Robot {
             let mut rw = out.try_readwrite().map_err(|e| out_err(&e.to_string()))?;
             let buf = out_slice(&mut rw, &[n, 6])?;
             py.detach(move || {
-                batch::holding_torques(&chain, &qs, buf, batch::available_threads());
+                batch::holding_torques(&chain, &qs, buf, batch::available_threads(), isa);
             });
         }
         Ok(out)

@@ -36,8 +36,12 @@
 //! (truncated SVD: those directions are left where the starting model has them, and
 //! [`Identification::truncated`] lists them).
 
+mod normal;
+
 use faer::MatRef;
 use nalgebra::Vector3;
+
+use normal::{DETERMINED_MARGIN, Normal};
 
 use crate::chain::{Chain, Workspace};
 use crate::error::{CoreError, Result};
@@ -304,7 +308,8 @@ fn evaluate(
     }
     for o in obs {
         let chain = chain_for(&base, o, model);
-        let p = chain.fk(&o.q, &mut ws).transform_point(&o.r);
+        // `pose`: a rigid model's pose without the torque pass it does not depend on.
+        let p = chain.pose(&o.q, &mut ws).transform_point(&o.r);
         let d = o.target - p;
         cost += d.norm_squared() / (o.sigma_mm * o.sigma_mm);
         if let Some(r) = res.as_deref_mut() {
@@ -459,8 +464,14 @@ pub const EIGEN_MAX_CONDITION: f64 = 1e4;
 /// column-major `rows × m` matrix `js` from the eigen-decomposition of `jsᵀjs`, or None
 /// if the matrix is too ill-conditioned for it (see [`EIGEN_MAX_CONDITION`]).
 fn svd_by_eigen(js: &[f64], rows: usize, m: usize) -> Option<(Vec<f64>, Vec<f64>)> {
-    let a = nalgebra::DMatrixView::from_slice(js, rows, m);
-    let eig = nalgebra::linalg::SymmetricEigen::new(a.tr_mul(&a));
+    let mut g = vec![0.0; m * m];
+    normal::gram_into(js, rows, m, None, &mut g);
+    svd_of_gram(g, m)
+}
+
+/// [`svd_by_eigen`] from the Gram matrix `g = jsᵀjs` (m × m) itself.
+fn svd_of_gram(g: Vec<f64>, m: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let eig = nalgebra::linalg::SymmetricEigen::new(nalgebra::DMatrix::from_vec(m, m, g));
     let mut order: Vec<usize> = (0..m).collect();
     order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
     let lmax = eig.eigenvalues[order[0]];
@@ -518,8 +529,9 @@ fn scaled_columns(sys: &System, scale: &[f64]) -> Result<Vec<f64>> {
 }
 
 /// The decomposition of the Jacobian with columns divided by the physical `scale`
-/// (module docs): eigen path when well conditioned, faer's SVD otherwise.
-fn scaled_svd(sys: &System, physical: &[f64]) -> Result<ScaledSvd> {
+/// (module docs): eigen path when well conditioned, faer's SVD otherwise. `gram`: the
+/// Gram matrix of exactly those columns if already formed (a normal-equation step's).
+fn scaled_svd(sys: &System, physical: &[f64], gram: Option<&[f64]>) -> Result<ScaledSvd> {
     let (rows, m) = (sys.rows, sys.m);
     let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c) / physical[c]).collect();
     let max_norm = norms.iter().copied().fold(0.0, f64::max).max(1e-300);
@@ -529,9 +541,12 @@ fn scaled_svd(sys: &System, physical: &[f64]) -> Result<ScaledSvd> {
         .map(|c| if dead.contains(&c) { 1.0 } else { physical[c] })
         .collect();
     let js = scaled_columns(sys, &scale)?;
-    if dead.is_empty()
-        && let Some((s, v)) = svd_by_eigen(&js, rows, m)
-    {
+    let eigen = match gram {
+        Some(g) if dead.is_empty() => svd_of_gram(g.to_vec(), m),
+        _ if dead.is_empty() => svd_by_eigen(&js, rows, m),
+        _ => None,
+    };
+    if let Some((s, v)) = eigen {
         return Ok(ScaledSvd {
             scale,
             left: Left::Scaled(js),
@@ -552,7 +567,13 @@ fn scaled_svd(sys: &System, physical: &[f64]) -> Result<ScaledSvd> {
 
 /// Singular values (descending) of the Jacobian with unit-RMS columns (‖J_j‖/√n): the
 /// scaling of the observability indices and of DETMAX, reported for comparison with them.
-fn rms_singular_values(sys: &System, n_obs: usize) -> Result<Vec<f64>> {
+/// `known`: a Gram matrix of the same Jacobian already formed and the column scales it
+/// was formed with (rescaled here instead of formed again).
+fn rms_singular_values(
+    sys: &System,
+    n_obs: usize,
+    known: Option<(&[f64], &[f64])>,
+) -> Result<Vec<f64>> {
     let (rows, m) = (sys.rows, sys.m);
     let sq = (n_obs.max(1) as f64).sqrt();
     let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c)).collect();
@@ -561,10 +582,29 @@ fn rms_singular_values(sys: &System, n_obs: usize) -> Result<Vec<f64>> {
         .iter()
         .map(|&n| if n > 1e-14 * max_norm { n / sq } else { 1.0 })
         .collect();
-    let js = scaled_columns(sys, &scale)?;
-    if let Some((s, _)) = svd_by_eigen(&js, rows, m) {
-        return Ok(s);
+    let mut g = vec![0.0; m * m];
+    match known {
+        Some((gram, by)) => {
+            for a in 0..m {
+                for b in 0..m {
+                    g[a * m + b] = gram[a * m + b] * (by[a] * by[b]) / (scale[a] * scale[b]);
+                }
+            }
+        }
+        None => normal::gram_into(&scaled_columns(sys, &scale)?, rows, m, None, &mut g),
     }
+    // Only the values: no eigenvectors to accumulate.
+    let g = nalgebra::DMatrix::from_vec(m, m, g);
+    let mut ev: Vec<f64> = g.symmetric_eigenvalues().iter().copied().collect();
+    ev.sort_by(|x, y| y.total_cmp(x));
+    if let (Some(&lmax), Some(&lmin)) = (ev.first(), ev.last())
+        && lmax > 0.0
+        && lmin > 0.0
+        && lmax / lmin <= EIGEN_MAX_CONDITION * EIGEN_MAX_CONDITION
+    {
+        return Ok(ev.iter().map(|l| l.sqrt()).collect());
+    }
+    let js = scaled_columns(sys, &scale)?;
     let s = MatRef::from_column_major_slice(&js, rows, m)
         .singular_values()
         .map_err(|e| CoreError::Numerical {
@@ -621,9 +661,27 @@ struct Fit {
     cost: f64,
     iterations: usize,
     converged: bool,
-    /// The decomposition of the last Jacobian, if the model has not moved since by more
-    /// than a step whose effect on the points is negligible for the statistics.
-    reusable: Option<ScaledSvd>,
+    /// What of the last linearisation the statistics may reuse: it is still the one at
+    /// the solution if the model has not moved since by more than a step whose effect on
+    /// the points is negligible for them.
+    reusable: Reuse,
+}
+
+/// What the statistics may reuse of the last linearisation.
+enum Reuse {
+    /// Nothing: linearise again at the solution.
+    Nothing,
+    /// The Jacobian in [`Solver::sys`] (a normal-equation step): decompose it.
+    System,
+    /// Its decomposition, rank-checked.
+    Svd(ScaledSvd),
+}
+
+/// Normal-equation steps are on ([`normal`]): the scale and s_max of the decomposition
+/// that found every direction determined with margin.
+struct FastPath {
+    scale: Vec<f64>,
+    smax: f64,
 }
 
 /// The state of one identification: inputs, scratch space and what is recorded.
@@ -642,6 +700,12 @@ struct Solver<'a> {
     mu: Vec<f64>,
     /// The starting model's parameters, internal units (what the prior pulls toward).
     nominal: Vec<f64>,
+    /// Scratch of the normal-equation steps.
+    normal: Normal,
+    /// Whether the next step may skip the decomposition ([`normal`]).
+    fast: Option<FastPath>,
+    /// Whether normal-equation steps may be taken at all (tests compare without them).
+    allow_fast: bool,
 }
 
 /// An accepted damped step: the new model, its cost, the scaled step.
@@ -675,6 +739,9 @@ impl<'a> Solver<'a> {
                 .iter()
                 .map(|&p| start.param(p) * p.unit().to_internal())
                 .collect(),
+            normal: Normal::new(m),
+            fast: None,
+            allow_fast: true,
         }
     }
 
@@ -696,8 +763,8 @@ impl<'a> Solver<'a> {
         data + crate::prior::cost(&self.mu, &self.deviation(model, &self.physical))
     }
 
-    /// The Jacobian and residuals at `model`, decomposed.
-    fn linearise(&mut self, model: &RobotModel) -> Result<ScaledSvd> {
+    /// The Jacobian and residuals at `model`, into `self.sys`.
+    fn build(&mut self, model: &RobotModel) {
         build(
             model,
             self.obs,
@@ -706,7 +773,6 @@ impl<'a> Solver<'a> {
             &mut self.jw,
             &mut self.cols,
         );
-        scaled_svd(&self.sys, &self.physical)
     }
 
     /// Gauss–Newton iterations from `start` until a stopping rule or `max_iterations`.
@@ -716,28 +782,50 @@ impl<'a> Solver<'a> {
             cost: self.cost(start),
             iterations: 0,
             converged: false,
-            reusable: None,
+            reusable: Reuse::Nothing,
         };
         for it in 0..self.opts.max_iterations {
-            let svd = self.linearise(&fit.model)?;
+            self.build(&fit.model);
             self.cost_history.push(fit.cost);
-            let null = rank_check(&svd, self.params, self.opts, &mut self.truncated)?;
-            let accepted = self.damped_step(&fit.model, fit.cost, &svd, &null)?;
+            // A normal-equation step where the rank is known, else the decomposition and
+            // its rank check (which may switch the normal-equation steps on).
+            let (accepted, svd) = match self.normal_step(&fit.model, fit.cost)? {
+                Some(accepted) => (accepted, None),
+                None => {
+                    let svd = scaled_svd(&self.sys, &self.physical, None)?;
+                    let null = rank_check(&svd, self.params, self.opts, &mut self.truncated)?;
+                    self.fast = self.fast_path(&svd, &null);
+                    (
+                        self.damped_step(&fit.model, fit.cost, &svd, &null)?,
+                        Some(svd),
+                    )
+                }
+            };
             fit.iterations = it + 1;
+            let reuse = |svd: Option<ScaledSvd>| svd.map_or(Reuse::System, Reuse::Svd);
             let Some(step) = accepted else {
                 // No step lowers the cost: at a minimum to rounding.
                 fit.converged = true;
-                fit.reusable = Some(svd);
+                fit.reusable = reuse(svd);
                 break;
             };
             let step_norm = step.scaled.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let moved_mm = largest_point_move_mm(&self.sys, self.obs, &svd.scale, &step.scaled);
+            let scale = match (&svd, &self.fast) {
+                (Some(svd), _) => &svd.scale,
+                (None, Some(fast)) => &fast.scale,
+                (None, None) => &self.physical,
+            };
+            let moved_mm = largest_point_move_mm(&self.sys, self.obs, scale, &step.scaled);
             let decrease = fit.cost - step.cost;
             fit.model = step.model;
             fit.cost = step.cost;
             // A step that moves no point by more than 0.1 µm leaves the Jacobian (and so
             // the statistics) the same to far better than their own uncertainty.
-            fit.reusable = (moved_mm <= STATS_MOVE_MM).then_some(svd);
+            fit.reusable = if moved_mm <= STATS_MOVE_MM {
+                reuse(svd)
+            } else {
+                Reuse::Nothing
+            };
             if step_norm < self.opts.step_tolerance
                 || decrease <= self.opts.cost_tolerance * fit.cost.max(1e-300)
                 || moved_mm <= self.opts.point_tolerance_mm
@@ -748,6 +836,82 @@ impl<'a> Solver<'a> {
         }
         self.cost_history.push(fit.cost);
         Ok(fit)
+    }
+
+    /// Normal-equation steps for the iterations after `svd` if it shows every direction
+    /// determined ([`normal`]; with a margin where a truncated solution is asked for) and
+    /// the plain least squares they solve (no prior, no dead or dropped direction, the
+    /// eigen path's conditioning).
+    fn fast_path(&self, svd: &ScaledSvd, null: &[usize]) -> Option<FastPath> {
+        let smax = svd.smax();
+        let smin = svd.s.iter().copied().fold(f64::INFINITY, f64::min);
+        let bound = (self.opts.rank_tolerance * smax).max(1.0 / self.opts.max_std_mm);
+        let plain = self.mu.is_empty() && null.is_empty() && svd.dead.is_empty();
+        // Without truncation the rank check at the solution refuses what a step made
+        // undetermined; a truncated solution needs its set of directions to stay put.
+        let margin = if self.opts.truncate {
+            DETERMINED_MARGIN
+        } else {
+            1.0
+        };
+        let eigen = matches!(svd.left, Left::Scaled(_));
+        (self.allow_fast && plain && eigen && smin > margin * bound).then(|| FastPath {
+            scale: svd.scale.clone(),
+            smax,
+        })
+    }
+
+    /// The damped step of [`Solver::damped_step`] from the normal equations of the
+    /// Jacobian in `self.sys`: `Some(step)` (None inside: no step lowers the cost), or
+    /// None where there is no fast path or a pivot puts the rank in doubt (which turns the
+    /// fast path off).
+    fn normal_step(&mut self, model: &RobotModel, cost: f64) -> Result<Option<Option<Step>>> {
+        let Some(fast) = self.fast.take() else {
+            return Ok(None);
+        };
+        let sys = &self.sys;
+        self.normal
+            .accumulate(&sys.j, &sys.e, sys.rows, &fast.scale);
+        let smax2 = fast.smax * fast.smax;
+        let mut step = vec![0.0; self.params.len()];
+        for _ in 0..12 {
+            if !self.normal.solve(self.lambda, &mut step) {
+                return Ok(None);
+            }
+            let trial = self.apply(model, &fast.scale, &step)?;
+            let c_new = self.cost(&trial);
+            if c_new <= cost {
+                self.lambda_after_success(smax2);
+                self.fast = Some(fast);
+                return Ok(Some(Some(Step {
+                    model: trial,
+                    cost: c_new,
+                    scaled: step,
+                })));
+            }
+            self.lambda_after_failure(smax2);
+        }
+        self.fast = Some(fast);
+        Ok(Some(None))
+    }
+
+    /// Levenberg–Marquardt damping after an accepted step: divided by 10, and 0 once
+    /// negligible against s_max².
+    fn lambda_after_success(&mut self, smax2: f64) {
+        self.lambda = if self.lambda < 1e-12 * smax2 {
+            0.0
+        } else {
+            self.lambda / 10.0
+        };
+    }
+
+    /// After a step that raised the cost: 1e-6 s_max² to start with, then ×10.
+    fn lambda_after_failure(&mut self, smax2: f64) {
+        self.lambda = if self.lambda == 0.0 {
+            1e-6 * smax2
+        } else {
+            self.lambda * 10.0
+        };
     }
 
     /// The Levenberg–Marquardt step from `model` (cost `cost`) over the kept directions:
@@ -783,34 +947,26 @@ impl<'a> Solver<'a> {
             for &k in &svd.dead {
                 step[k] = 0.0;
             }
-            let trial = self.apply(model, svd, &step)?;
+            let trial = self.apply(model, &svd.scale, &step)?;
             let c_new = self.cost(&trial);
             if c_new <= cost {
-                self.lambda = if self.lambda < 1e-12 * smax * smax {
-                    0.0
-                } else {
-                    self.lambda / 10.0
-                };
+                self.lambda_after_success(smax * smax);
                 return Ok(Some(Step {
                     model: trial,
                     cost: c_new,
                     scaled: step,
                 }));
             }
-            self.lambda = if self.lambda == 0.0 {
-                1e-6 * smax * smax
-            } else {
-                self.lambda * 10.0
-            };
+            self.lambda_after_failure(smax * smax);
         }
         Ok(None)
     }
 
-    /// `model` moved by the scaled `step`.
-    fn apply(&self, model: &RobotModel, svd: &ScaledSvd, step: &[f64]) -> Result<RobotModel> {
+    /// `model` moved by the `step` in units of `scale`.
+    fn apply(&self, model: &RobotModel, scale: &[f64], step: &[f64]) -> Result<RobotModel> {
         let mut trial = model.clone();
         for (k, &p) in self.params.iter().enumerate() {
-            let d = step[k] / svd.scale[k] / p.unit().to_internal();
+            let d = step[k] / scale[k] / p.unit().to_internal();
             trial.set_param(p, trial.param(p) + d)?;
         }
         Ok(trial)
@@ -819,13 +975,23 @@ impl<'a> Solver<'a> {
     /// Residuals, covariance, correlations and indices at the solution of `fit`.
     fn statistics(mut self, start: &RobotModel, fit: Fit) -> Result<Identification> {
         let (n, m) = (self.obs.len(), self.params.len());
+        let reused_system = matches!(fit.reusable, Reuse::System);
+        // The Jacobian of the last iteration is still the one at the solution if reusable.
         let svd = match fit.reusable {
-            Some(svd) => {
-                // The Jacobian of the last iteration is still the one at the solution.
-                svd
+            Reuse::Svd(svd) => svd,
+            // The last normal-equation step formed this Jacobian's Gram matrix already,
+            // in the physical scales (the fast path has no dead column).
+            Reuse::System => scaled_svd(&self.sys, &self.physical, Some(self.normal.gram()))?,
+            Reuse::Nothing => {
+                self.build(&fit.model);
+                scaled_svd(&self.sys, &self.physical, None)?
             }
-            None => self.linearise(&fit.model)?,
         };
+        if self.fast.is_some() {
+            // Normal-equation steps skipped the rank check since it found every direction
+            // determined with margin: it is done again at the solution.
+            rank_check(&svd, self.params, self.opts, &mut self.truncated)?;
+        }
         let null = null_directions(&svd, self.opts);
         let mut residuals = Vec::with_capacity(n);
         let ssr = evaluate(&fit.model, self.obs, Some(&mut residuals));
@@ -852,7 +1018,8 @@ impl<'a> Solver<'a> {
         let norms: Vec<f64> = residuals.iter().map(|r| r.norm()).collect();
         let rms_mm = (norms.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
         let max_mm = norms.iter().copied().fold(0.0, f64::max);
-        let singular_values = rms_singular_values(&self.sys, n)?;
+        let known = reused_system.then(|| (self.normal.gram(), &self.physical[..]));
+        let singular_values = rms_singular_values(&self.sys, n, known)?;
         Ok(Identification {
             model: fit.model,
             estimates,
@@ -995,7 +1162,7 @@ pub(crate) fn design(
     let mut jw = JacobianWorkspace::new();
     let mut cols = vec![[0.0; 3]; m];
     build(model, obs, params, &mut sys, &mut jw, &mut cols);
-    let svd = scaled_svd(&sys, &physical_scales(model, obs, params))?;
+    let svd = scaled_svd(&sys, &physical_scales(model, obs, params), None)?;
     let strict = IdentifyOptions {
         truncate: false,
         ..opts.clone()
@@ -1086,6 +1253,77 @@ mod tests {
             }
         }
         a
+    }
+
+    /// The thesis problem (80 simulated TriCal poses on the Table 5.1 robot, 31
+    /// parameters) and a tracker one (80 points, the rigid parameters).
+    fn problems() -> Vec<(RobotModel, Vec<Observation>, Vec<ParamId>)> {
+        let read = |rel: &str| {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../data")
+                .join(rel);
+            std::fs::read_to_string(path).unwrap()
+        };
+        let nominal = RobotModel::from_toml_str(&read("robots/kr6-r700-sixx.toml")).unwrap();
+        let truth = RobotModel::from_toml_str(&read("robots/kr6-r700-sixx-thesis.toml")).unwrap();
+        let art = crate::Artifact::from_toml_str(&read("artifacts/thesis-4ball.toml")).unwrap();
+        let noise = crate::sim::Noise::default();
+        let meas = crate::sim::ball_measurements(&truth, &art, 20, &Default::default(), &noise, 1)
+            .unwrap();
+        let balls = crate::observation::ball_observations(&art, &meas, 0.01).unwrap();
+        let params = nominal.identified_parameters();
+        let rigid: Vec<ParamId> = params
+            .iter()
+            .copied()
+            .filter(|p| !matches!(p.kind(), ParamKind::C(_)))
+            .collect();
+        let mut ws = Workspace::new();
+        let chain = Chain::new(&truth);
+        let pts: Vec<crate::observation::PointMeasurement> = meas
+            .iter()
+            .map(|m| crate::observation::PointMeasurement {
+                q: m.q,
+                xyz: chain.fk(&m.q, &mut ws).p.into(),
+            })
+            .collect();
+        let points = crate::observation::point_observations(&pts, 0.015).unwrap();
+        vec![(nominal.clone(), balls, params), (nominal, points, rigid)]
+    }
+
+    #[test]
+    fn normal_equation_steps_reach_the_decompositions_solution_and_statistics() {
+        let opts = IdentifyOptions::default();
+        for (start, obs, params) in problems() {
+            let run = |allow_fast: bool| {
+                let mut solver = Solver::new(&start, &obs, &params, &opts);
+                solver.allow_fast = allow_fast;
+                let fit = solver.gauss_newton(&start).unwrap();
+                let used_fast = solver.fast.is_some();
+                (solver.statistics(&start, fit).unwrap(), used_fast)
+            };
+            let ((fast, used), (svd, _)) = (run(true), run(false));
+            assert!(used, "the fast path is taken on well-determined data");
+            assert!(
+                (fast.rms_mm - svd.rms_mm).abs() < 1e-9,
+                "{} {}",
+                fast.rms_mm,
+                svd.rms_mm
+            );
+            for (a, b) in fast.estimates.iter().zip(&svd.estimates) {
+                let tol = 1e-6 * b.std.max(1e-12);
+                assert!((a.identified - b.identified).abs() < tol, "{:?}", a.id);
+                assert!(
+                    (a.std - b.std).abs() < 1e-6 * b.std,
+                    "{:?} σ {} {}",
+                    a.id,
+                    a.std,
+                    b.std
+                );
+            }
+            for (a, b) in fast.singular_values.iter().zip(&svd.singular_values) {
+                assert!((a - b).abs() < 1e-9 * svd.singular_values[0], "{a} {b}");
+            }
+        }
     }
 
     #[test]

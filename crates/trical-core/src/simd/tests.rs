@@ -1,0 +1,167 @@
+//! Every instruction set against the scalar reference ([`Chain::pose`],
+//! [`Chain::holding_torques`]) on the shipped models and variants of them that exercise
+//! each branch of the kernel (compliance, transmission errors, payload, a tilted world),
+//! at random joints, edge values (0, ±π, the limits) and values the lanes must hand back
+//! to the scalar path (NaN, ±∞, 1e308).
+
+use super::*;
+use crate::RobotModel;
+use rand::{Rng, SeedableRng, rngs::StdRng};
+
+fn model(file: &str) -> RobotModel {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/robots")
+        .join(file);
+    RobotModel::from_toml_str(&std::fs::read_to_string(path).expect("data file")).expect("valid")
+}
+
+/// The shipped KR6 models and UR5e, and the thesis model with transmission errors, a
+/// payload, no compliance on joint 2 and a tilted gravity direction.
+fn chains() -> Vec<(String, Chain)> {
+    let mut out: Vec<(String, Chain)> = [
+        "kr6-r700-sixx-thesis.toml",
+        "kr6-r700-sixx.toml",
+        "ur5e.toml",
+        "abb-irb2400.toml",
+    ]
+    .iter()
+    .map(|f| (f.to_string(), Chain::new(&model(f))))
+    .collect();
+    let mut m = model("kr6-r700-sixx-thesis.toml");
+    for (i, j) in m.joints.iter_mut().enumerate() {
+        j.harmonics_deg = [0.01 * i as f64, -0.02, 0.005, 0.003 * i as f64];
+    }
+    m.joints[1].compliance_deg_per_nm = 0.0;
+    m.payload.mass_kg = 3.5;
+    m.payload.com_mm = [10.0, -20.0, 60.0];
+    m.gravity.world_up = [0.1, -0.2, 0.97];
+    out.push(("thesis + harmonics, payload, tilt".into(), Chain::new(&m)));
+    out
+}
+
+/// Random joints inside and around the limits, then edge values.
+fn joint_sets(chain: &Chain, n: usize, seed: u64) -> Vec<Joints> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut qs: Vec<Joints> = (0..n)
+        .map(|_| {
+            std::array::from_fn(|i| {
+                let [lo, hi] = chain.limits[i];
+                rng.random_range(lo - 0.5..hi + 0.5)
+            })
+        })
+        .collect();
+    let pi = std::f64::consts::PI;
+    for edge in [0.0, pi, -pi, pi / 2.0, -pi / 2.0, 2.0 * pi] {
+        qs.push([edge; 6]);
+    }
+    qs.push(std::array::from_fn(|i| chain.limits[i][0]));
+    qs.push(std::array::from_fn(|i| chain.limits[i][1]));
+    qs
+}
+
+fn compare(got: &[f64], want: &[f64], width: usize, tol: f64, what: &str) {
+    for (k, (g, w)) in got.chunks(width).zip(want.chunks(width)).enumerate() {
+        for (i, (a, b)) in g.iter().zip(w).enumerate() {
+            let ok = (a - b).abs() <= tol || (a.is_nan() && b.is_nan()) || a == b;
+            assert!(ok, "{what}: pose {k} value {i}: {a} vs reference {b}");
+        }
+    }
+}
+
+#[test]
+fn every_instruction_set_matches_the_scalar_reference() {
+    let isas = Isa::available();
+    eprintln!(
+        "instruction sets: {:?}",
+        isas.iter().map(|i| i.name()).collect::<Vec<_>>()
+    );
+    for (name, chain) in chains() {
+        let qs = joint_sets(&chain, 4001, 17);
+        let n = qs.len();
+        let (mut want_p, mut want_t) = (vec![0.0; 16 * n], vec![0.0; 6 * n]);
+        poses_row_major(&chain, &qs, &mut want_p, Isa::Scalar);
+        holding_torques(&chain, &qs, &mut want_t, Isa::Scalar);
+        // The scalar path is Chain::fk / Chain::holding_torques themselves.
+        let mut ws = Workspace::new();
+        assert_eq!(
+            &want_p[16 * 5..16 * 6],
+            chain.fk(&qs[5], &mut ws).to_rows().as_flattened()
+        );
+        assert_eq!(
+            &want_t[6 * 9..6 * 10],
+            &chain.holding_torques(&qs[9], &mut ws)
+        );
+        for &isa in &isas[1..] {
+            let (mut p, mut t) = (vec![f64::NAN; 16 * n], vec![f64::NAN; 6 * n]);
+            poses_row_major(&chain, &qs, &mut p, isa);
+            holding_torques(&chain, &qs, &mut t, isa);
+            // 1e-9 mm on positions, and rotations to 1e-12; torques to 1e-9 N·m.
+            compare(
+                &p,
+                &want_p,
+                16,
+                1e-9,
+                &format!("{name} {} poses", isa.name()),
+            );
+            for (g, w) in p.chunks(4).zip(want_p.chunks(4)) {
+                for (a, b) in g[..3].iter().zip(&w[..3]) {
+                    assert!(
+                        (a - b).abs() < 1e-12,
+                        "{name} {}: rotation {a} vs {b}",
+                        isa.name()
+                    );
+                }
+            }
+            compare(
+                &t,
+                &want_t,
+                6,
+                1e-9,
+                &format!("{name} {} torques", isa.name()),
+            );
+        }
+    }
+}
+
+#[test]
+fn values_the_lanes_cannot_serve_take_the_scalar_path() {
+    let chain = Chain::new(&model("kr6-r700-sixx-thesis.toml"));
+    let mut qs = joint_sets(&chain, 37, 3);
+    qs[2][3] = f64::NAN;
+    qs[9][0] = f64::INFINITY;
+    qs[14][5] = -1e308;
+    qs[21][1] = 5000.0;
+    let n = qs.len();
+    let mut want = vec![0.0; 16 * n];
+    poses_row_major(&chain, &qs, &mut want, Isa::Scalar);
+    for isa in Isa::available() {
+        let mut got = vec![0.0; 16 * n];
+        poses_row_major(&chain, &qs, &mut got, isa);
+        // The groups holding them are computed by the scalar path: the same bits.
+        for k in [2, 9, 14, 21] {
+            let (g, w) = (&got[16 * k..16 * k + 16], &want[16 * k..16 * k + 16]);
+            for (a, b) in g.iter().zip(w) {
+                assert!(
+                    a.to_bits() == b.to_bits(),
+                    "{}: pose {k}: {a} vs {b}",
+                    isa.name()
+                );
+            }
+        }
+        compare(&got, &want, 16, 1e-9, isa.name());
+    }
+}
+
+#[test]
+fn a_short_output_writes_only_the_poses_it_holds() {
+    let chain = Chain::new(&model("kr6-r700-sixx.toml"));
+    let qs = joint_sets(&chain, 11, 5);
+    for isa in Isa::available() {
+        let mut out = vec![7.0; 16 * 5 + 3];
+        poses_row_major(&chain, &qs, &mut out, isa);
+        assert!(out[16 * 5..].iter().all(|&v| v == 7.0), "{}", isa.name());
+        let mut want = vec![0.0; 16 * 5];
+        poses_row_major(&chain, &qs[..5], &mut want, Isa::Scalar);
+        compare(&out[..16 * 5], &want, 16, 1e-9, isa.name());
+    }
+}
