@@ -35,7 +35,12 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
+# One BLAS thread: a 240 × 25 lstsq gains nothing from more, and OpenBLAS's idle threads
+# spin after each call, taking the second core from the trical rounds interleaved with
+# them (measured on one build: trical's best 0.77 ms with them spinning, 0.71 ms without).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402  (after the thread setting, which numpy reads on import)
 
 import trical
 
