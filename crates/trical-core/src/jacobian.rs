@@ -188,10 +188,14 @@ impl Chain {
         }
         // The torques are read by the compliance columns (τ_j ∂P/∂θ_j); without those a
         // rigid model's pose needs no torque pass.
-        let tcp = if params.iter().any(|p| matches!(p.kind(), ParamKind::C(_))) {
-            self.fk(q, &mut jw.fk)
-        } else {
+        // (`pose` is `fk` itself for a model with compliance: the parameter list is only
+        // read for a rigid one.)
+        let rigid_pose =
+            !self.has_compliance && !params.iter().any(|p| matches!(p.kind(), ParamKind::C(_)));
+        let tcp = if rigid_pose {
             self.pose(q, &mut jw.fk)
+        } else {
+            self.fk(q, &mut jw.fk)
         };
         let p = tcp.transform_point(r);
         let d = &jw.fk.frames;

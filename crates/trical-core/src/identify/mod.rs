@@ -677,10 +677,10 @@ enum Reuse {
     Svd(ScaledSvd),
 }
 
-/// Normal-equation steps are on ([`normal`]): the scale and s_max of the decomposition
-/// that found every direction determined with margin.
+/// Normal-equation steps are on ([`normal`]): s_max of the decomposition that found
+/// every direction determined. Its column scales are the physical ones (the fast path
+/// needs no dead column, and only a dead column changes them).
 struct FastPath {
-    scale: Vec<f64>,
     smax: f64,
 }
 
@@ -810,11 +810,7 @@ impl<'a> Solver<'a> {
                 break;
             };
             let step_norm = step.scaled.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let scale = match (&svd, &self.fast) {
-                (Some(svd), _) => &svd.scale,
-                (None, Some(fast)) => &fast.scale,
-                (None, None) => &self.physical,
-            };
+            let scale = svd.as_ref().map_or(&self.physical, |svd| &svd.scale);
             let moved_mm = largest_point_move_mm(&self.sys, self.obs, scale, &step.scaled);
             let decrease = fit.cost - step.cost;
             fit.model = step.model;
@@ -855,10 +851,7 @@ impl<'a> Solver<'a> {
             1.0
         };
         let eigen = matches!(svd.left, Left::Scaled(_));
-        (self.allow_fast && plain && eigen && smin > margin * bound).then(|| FastPath {
-            scale: svd.scale.clone(),
-            smax,
-        })
+        (self.allow_fast && plain && eigen && smin > margin * bound).then_some(FastPath { smax })
     }
 
     /// The damped step of [`Solver::damped_step`] from the normal equations of the
@@ -871,14 +864,14 @@ impl<'a> Solver<'a> {
         };
         let sys = &self.sys;
         self.normal
-            .accumulate(&sys.j, &sys.e, sys.rows, &fast.scale);
+            .accumulate(&sys.j, &sys.e, sys.rows, &self.physical);
         let smax2 = fast.smax * fast.smax;
         let mut step = vec![0.0; self.params.len()];
         for _ in 0..12 {
             if !self.normal.solve(self.lambda, &mut step) {
                 return Ok(None);
             }
-            let trial = self.apply(model, &fast.scale, &step)?;
+            let trial = self.apply(model, &self.physical, &step)?;
             let c_new = self.cost(&trial);
             if c_new <= cost {
                 self.lambda_after_success(smax2);

@@ -30,9 +30,13 @@ pub enum Isa {
 }
 
 impl Isa {
-    /// The fastest instruction set this CPU has.
+    /// The fastest instruction set this CPU has (no allocation: the batch calls of the
+    /// Python bindings ask on every call).
     pub fn detect() -> Isa {
-        *Isa::available().last().unwrap_or(&Isa::Scalar)
+        [Isa::Avx2Fma, Isa::Sse42]
+            .into_iter()
+            .find(|i| i.is_supported())
+            .unwrap_or(Isa::Scalar)
     }
 
     /// Every instruction set this CPU can run, the scalar path first.
