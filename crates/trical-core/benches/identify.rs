@@ -6,9 +6,9 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use trical_core::jacobian::JacobianWorkspace;
-use trical_core::observation::ball_observations;
+use trical_core::observation::{ball_observations, point_observations};
 use trical_core::sim::{self, Noise, PoseSpread};
-use trical_core::{Artifact, Chain, IdentifyOptions, RobotModel, identify};
+use trical_core::{Artifact, Chain, IdentifyOptions, ParamId, RobotModel, identify};
 
 fn read(rel: &str) -> String {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -36,6 +36,52 @@ fn bench(c: &mut Criterion) {
     let opts = IdentifyOptions::default();
     c.bench_function("identify_80_poses_31_parameters", |b| {
         b.iter(|| black_box(identify(black_box(&nominal), &obs, &params, &opts).expect("identify")))
+    });
+    // Issue 17's problem (scripts/bench_identify_numpy.py): 80 tracker points of the
+    // thesis robot without β and compliance, the 25 parameters a point sees.
+    let mut rigid = truth.clone();
+    for p in ParamId::all().filter(|p| p.name().starts_with("beta") || p.name().starts_with('c')) {
+        rigid.set_param(p, 0.0).expect("parameter");
+    }
+    let points = sim::tracker_points(&rigid, 80, 10.0, &Noise::default(), 3).expect("points");
+    let point_obs = point_observations(&points, 0.01).expect("observations");
+    let names = [
+        "base_x",
+        "base_y",
+        "base_z",
+        "base_alpha",
+        "base_beta",
+        "base_gamma",
+        "alpha1",
+        "alpha2",
+        "alpha3",
+        "alpha4",
+        "alpha5",
+        "a1",
+        "a2",
+        "a3",
+        "a4",
+        "a5",
+        "d3",
+        "d4",
+        "d5",
+        "d6",
+        "theta2",
+        "theta3",
+        "theta4",
+        "theta5",
+        "theta6",
+    ];
+    let point_params: Vec<ParamId> = names
+        .iter()
+        .map(|n| ParamId::from_name(n).expect("name"))
+        .collect();
+    c.bench_function("identify_80_tracker_points_25_parameters", |b| {
+        b.iter(|| {
+            black_box(
+                identify(black_box(&nominal), &point_obs, &point_params, &opts).expect("identify"),
+            )
+        })
     });
     let chain = Chain::new(&truth);
     let mut jw = JacobianWorkspace::new();

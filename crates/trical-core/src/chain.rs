@@ -18,7 +18,7 @@ use crate::model::{RobotModel, STANDARD_GRAVITY};
 pub type Joints = [f64; 6];
 
 /// One compiled MDH link.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Link {
     /// `Rx(α) Ry(β)`.
     pub r_ab: Matrix3<f64>,
@@ -159,7 +159,7 @@ fn shift_sin_cos((s, c): (f64, f64), delta: f64, theta_new: f64) -> (f64, f64) {
 }
 
 /// The compiled robot: what FK, IK and the gravity model read.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Chain {
     /// The six links.
     pub links: [Link; 6],

@@ -166,6 +166,17 @@ fn motion_of(chain: &Chain, f: &[Frame; 7], tool_world: &Frame, p: ParamId) -> (
     }
 }
 
+/// A column as written: a transmission coefficient moves joint j by its basis function
+/// of q_j, so its column is the joint's times that basis.
+#[inline]
+fn harmonic_scaled(col: Vector3<f64>, q: &Joints, param: ParamId) -> [f64; 3] {
+    let col = match param.kind() {
+        ParamKind::Harmonic(j, h) => col * crate::chain::Link::harmonic_basis(q[j], h),
+        _ => col,
+    };
+    [col[0], col[1], col[2]]
+}
+
 impl Chain {
     /// The predicted world point `T_world_tcp(q)·r` (mm) and its derivative with respect to
     /// each parameter of `params` (internal units), written to `out[k]`. Allocation-free.
@@ -211,10 +222,7 @@ impl Chain {
         for (k, &param) in params.iter().enumerate() {
             let mut col = match param.kind() {
                 ParamKind::C(j) => dp_dtheta[j] * jw.fk.tau[j],
-                _ => {
-                    let (m, _) = motion_of(self, d, &tool_world, param);
-                    m.moves(&p)
-                }
+                _ => motion_of(self, d, &tool_world, param).0.moves(&p),
             };
             if self.has_compliance && !matches!(param.kind(), ParamKind::C(_) | ParamKind::Tool(_))
             {
@@ -227,11 +235,29 @@ impl Chain {
                     }
                 }
             }
-            // A transmission coefficient moves joint j by its basis function of q_j.
-            if let ParamKind::Harmonic(j, h) = param.kind() {
-                col *= crate::chain::Link::harmonic_basis(q[j], h);
-            }
-            out[k] = [col[0], col[1], col[2]];
+            out[k] = harmonic_scaled(col, q, param);
+        }
+        p
+    }
+
+    /// [`Chain::point_jacobian`] of a chain without compliance, and parameters without
+    /// a compliance among them, from the chain's world frames F0..F6 `f` and its TCP
+    /// `tcp` at `q` (a batch's, [`crate::simd::frames`]): the same columns without the
+    /// forward kinematics.
+    pub fn point_jacobian_from_frames(
+        &self,
+        q: &Joints,
+        f: &[Frame; 7],
+        tcp: &Frame,
+        r: &Vector3<f64>,
+        params: &[ParamId],
+        out: &mut [[f64; 3]],
+    ) -> Vector3<f64> {
+        debug_assert!(!self.has_compliance);
+        let p = tcp.transform_point(r);
+        for (o, &param) in out.iter_mut().zip(params) {
+            debug_assert!(!matches!(param.kind(), ParamKind::C(_)));
+            *o = harmonic_scaled(motion_of(self, f, tcp, param).0.moves(&p), q, param);
         }
         p
     }
@@ -343,5 +369,72 @@ impl Chain {
         }
         self.fk(q, &mut jw.fk);
         self.geometric_jacobian(&jw.fk) * coupling
+    }
+}
+
+#[cfg(test)]
+mod frames_tests {
+    use super::*;
+    use crate::simd::{self, FRAME_VALUES, FRAMES_WIDTH, Isa};
+    use crate::test_models::shipped as model;
+
+    /// Every rigid parameter: geometry, β, base, tool and transmission-error terms.
+    fn rigid_params() -> Vec<ParamId> {
+        ParamId::all()
+            .filter(|p| !matches!(p.kind(), ParamKind::C(_)))
+            .collect()
+    }
+
+    #[test]
+    fn the_jacobian_from_batch_frames_is_the_jacobian_of_the_chain() {
+        // A rigid KR6 with a tool offset, β's and transmission errors, and the UR5e:
+        // the columns from each instruction set's frames against point_jacobian's own
+        // forward kinematics, to 1e-9 mm per unit.
+        let mut kr6 = model("kr6-r700-sixx.toml");
+        kr6.tool.xyz_mm = [5.0, -3.0, 120.0];
+        kr6.tool.zyx_deg = [10.0, -5.0, 3.0];
+        for (i, j) in kr6.joints.iter_mut().enumerate() {
+            j.beta_deg = 0.01 * i as f64;
+            j.harmonics_deg = [0.01, -0.02 * i as f64, 0.005, 0.003];
+        }
+        let params = rigid_params();
+        let r = Vector3::new(1.5, -2.0, 30.0);
+        for m in [kr6, model("ur5e.toml")] {
+            let chain = Chain::new(&m);
+            assert!(!chain.has_compliance);
+            let qs: Vec<Joints> = (0..9)
+                .map(|k| std::array::from_fn(|i| 0.3 * (k as f64 - 4.0) + 0.2 * i as f64))
+                .collect();
+            let mut jw = JacobianWorkspace::new();
+            let (mut want, mut got) = (vec![[0.0; 3]; params.len()], vec![[0.0; 3]; params.len()]);
+            for isa in Isa::available() {
+                let mut buf = vec![0.0; FRAMES_WIDTH * qs.len()];
+                simd::frames(&chain, &qs, &mut buf, isa);
+                for (q, v) in qs.iter().zip(buf.chunks_exact(FRAMES_WIDTH)) {
+                    let frame = |v: &[f64]| Frame {
+                        r: nalgebra::Matrix3::from_column_slice(&v[..9]),
+                        p: Vector3::from_column_slice(&v[9..12]),
+                    };
+                    let f: [Frame; 7] = std::array::from_fn(|i| frame(&v[i * FRAME_VALUES..]));
+                    let tcp = frame(&v[7 * FRAME_VALUES..]);
+                    let p_want = chain.point_jacobian(q, &r, &params, &mut jw, &mut want);
+                    let p_got =
+                        chain.point_jacobian_from_frames(q, &f, &tcp, &r, &params, &mut got);
+                    assert!((p_want - p_got).norm() < 1e-9, "{}: point", isa.name());
+                    for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+                        for c in 0..3 {
+                            assert!(
+                                (a[c] - b[c]).abs() < 1e-9,
+                                "{} {}: {} vs {}",
+                                isa.name(),
+                                params[k].name(),
+                                a[c],
+                                b[c]
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 }

@@ -47,3 +47,16 @@ pub use observation::{BallMeasurement, Observation, PointMeasurement, Source};
 pub use params::{ParamId, ParamKind, Unit};
 pub use predict::{PredictOptions, Prediction, PredictionBand, predict_accuracy, predict_from_fit};
 pub use tracker::TrackerSetup;
+
+/// The shipped robot models, for the unit tests.
+#[cfg(test)]
+pub(crate) mod test_models {
+    /// `data/robots/<file>`, parsed.
+    pub(crate) fn shipped(file: &str) -> crate::RobotModel {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/robots")
+            .join(file);
+        let text = std::fs::read_to_string(path).expect("data file");
+        crate::RobotModel::from_toml_str(&text).expect("valid model")
+    }
+}

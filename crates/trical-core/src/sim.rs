@@ -339,8 +339,10 @@ pub fn tracker_points(
         return Err(CoreError::InvalidOption {
             name: "margin_deg".into(),
             reason: format!(
-                "a margin of {margin_deg}° leaves nothing of joint {}'s range",
-                k + 1
+                "a margin of {margin_deg}° leaves nothing of joint {}'s range [{}, {}] degrees",
+                k + 1,
+                truth.joints[k].limits_deg[0],
+                truth.joints[k].limits_deg[1]
             ),
         });
     }

@@ -166,18 +166,6 @@ pub fn simulate_tracker_points(
     let noise = noise_of(noise, noise_free)?;
     let margin_deg = non_negative("margin_deg", margin_deg)?;
     let model = truth.get().model();
-    // Core draws each joint uniformly in [min + margin, max − margin): that range must
-    // not be empty.
-    for (i, j) in model.joints.iter().enumerate() {
-        let [lo, hi] = j.limits_deg;
-        if lo + margin_deg >= hi - margin_deg {
-            return Err(PyValueError::new_err(format!(
-                "margin_deg: {margin_deg} leaves nothing of joint {}'s range [{lo}, {hi}] \
-                 degrees",
-                i + 1
-            )));
-        }
-    }
     let pts = py
         .detach(|| sim::tracker_points(model, n, margin_deg, &noise, seed))
         .map_err(crate::errors::arg_err)?;

@@ -226,18 +226,21 @@ fn exchange(
             }
         }
         let Some(add) = add else { break };
-        table.update(pool, info, add, 1.0)?;
+        // The pool's scores change once an exchange is decided, in one pass for both of
+        // its updates; the removal reads only the scores of the group's selected poses
+        // after the addition.
+        table.stage(0, pool, info, add, 1.0, 0)?;
         info.update(pool.block(add), 1.0);
         info.refactor()?;
         // Remove: among the group's selected poses and the new one, the least loss.
         let g = pool.group[add];
         let mut rem = add;
-        let mut rem_score = table.remove_score(add);
+        let mut rem_score = table.remove_score_after_staged(pool, add);
         for &j in sel.iter() {
             if pool.group[j] != g {
                 continue;
             }
-            let s = table.remove_score(j);
+            let s = table.remove_score_after_staged(pool, j);
             if better(s, rem_score) {
                 rem_score = s;
                 rem = j;
@@ -247,7 +250,8 @@ fn exchange(
             info.update(pool.block(rem), -1.0);
             break;
         }
-        table.update(pool, info, rem, -1.0)?;
+        table.stage(1, pool, info, rem, -1.0, 1)?;
+        table.commit(pool, 2);
         info.update(pool.block(rem), -1.0);
         info.refactor()?;
         selected[add] = true;

@@ -139,6 +139,48 @@ fn the_updated_table_equals_the_table_filled_from_scratch() {
 }
 
 #[test]
+fn an_exchange_staged_in_one_pass_is_two_updates_bit_for_bit() {
+    // The addition staged, the removal scores read after it, then both applied in one
+    // pass: every G the same bits as two updates one after the other.
+    let pool = random_pool(300, 15, 3, 12);
+    let selected = || {
+        let mut info = Info::new(pool.m);
+        info.reset(1e-9);
+        for k in 100..112 {
+            info.update(pool.block(k), 1.0);
+        }
+        assert!(info.factor());
+        info
+    };
+    let (mut info, mut info2) = (selected(), selected());
+    let (mut staged, mut twice) = (ScoreTable::new(&pool), ScoreTable::new(&pool));
+    staged.fill(&pool, &mut info);
+    twice.fill(&pool, &mut info2);
+    let (add, rem) = (7, 104);
+    staged.stage(0, &pool, &mut info, add, 1.0, 0).unwrap();
+    twice.update(&pool, &mut info2, add, 1.0).unwrap();
+    for i in std::iter::once(add).chain(100..112) {
+        let (a, b) = (
+            staged.remove_score_after_staged(&pool, i),
+            twice.remove_score(i),
+        );
+        assert_eq!(a.to_bits(), b.to_bits(), "removal score of {i}");
+    }
+    for inf in [&mut info, &mut info2] {
+        inf.update(pool.block(add), 1.0);
+        assert!(inf.factor());
+    }
+    staged.stage(1, &pool, &mut info, rem, -1.0, 1).unwrap();
+    staged.commit(&pool, 2);
+    twice.update(&pool, &mut info2, rem, -1.0).unwrap();
+    for i in 0..pool.len() {
+        let (a, b) = (staged.add_score(i), twice.add_score(i));
+        assert_eq!(a.to_bits(), b.to_bits(), "score of {i}");
+    }
+    assert_eq!(staged.stale(), twice.stale());
+}
+
+#[test]
 fn the_result_does_not_depend_on_the_number_of_threads() {
     let pool = random_pool(600, 20, 3, 4);
     let quota = [10, 10, 10];

@@ -12,6 +12,16 @@
 //! (condition number ≤ 1e4, see [`EIGEN_MAX_CONDITION`]) and from faer's SVD of J itself
 //! otherwise (near rank deficiency, a parameter with no effect at all).
 //!
+//! Most identifications need neither. Bounds on the extreme eigenvalues of the scaled
+//! normal equations (`s_max² ≤ tr N`, `s_min² ≥ 1/‖N⁻¹‖_F`, module `normal`) show every
+//! direction determined with the same refusal bounds, and then each step is a Cholesky
+//! solve of `N` and the covariance at the solution is var · N⁻¹; only the unit-RMS
+//! singular values of the observability indices are computed, without vectors
+//! (module `eigenvalues`). Where the bounds leave any doubt the decomposition and its rank
+//! check decide, as above. The residuals and the Jacobian of a rigid model come from the
+//! batch kernel's frames (module `residuals`, [`crate::simd`]), which agree with the scalar
+//! chain to 1e-9 mm.
+//!
 //! # Undetermined data are refused
 //!
 //! With the rows weighted by 1/σ and the columns in millimetres, a singular direction of
@@ -36,12 +46,21 @@
 //! (truncated SVD: those directions are left where the starting model has them, and
 //! [`Identification::truncated`] lists them).
 
+mod decomposition;
+mod eigenvalues;
 mod normal;
+mod residuals;
 
-use faer::MatRef;
 use nalgebra::Vector3;
 
-use normal::{DETERMINED_MARGIN, Normal};
+use normal::{DETERMINED_MARGIN, Limits, Normal};
+use residuals::Residuals;
+
+pub use decomposition::EIGEN_MAX_CONDITION;
+use decomposition::{
+    Left, ScaledSvd, covariance, null_directions, rank_check, rms_singular_values, scaled_columns,
+    scaled_svd,
+};
 
 use crate::chain::{Chain, Workspace};
 use crate::error::{CoreError, Result};
@@ -249,6 +268,18 @@ impl System {
         }
     }
 
+    /// Rows `3k..3k + 3` from observation `k` (`o`), its predicted point `p` and the
+    /// point's derivatives `cols` (one per parameter), weighted by 1/σ.
+    fn set_block(&mut self, k: usize, o: &Observation, p: &Vector3<f64>, cols: &[[f64; 3]]) {
+        let (rows, w) = (self.rows, 1.0 / o.sigma_mm);
+        for a in 0..3 {
+            self.e[3 * k + a] = (o.target[a] - p[a]) * w;
+            for (c, col) in cols.iter().enumerate() {
+                self.j[c * rows + 3 * k + a] = col[a] * w;
+            }
+        }
+    }
+
     /// Norm of column `c`.
     fn column_norm(&self, c: usize) -> f64 {
         self.j[c * self.rows..(c + 1) * self.rows]
@@ -279,44 +310,11 @@ fn build(
     cols: &mut [[f64; 3]],
 ) {
     let base = Chain::new(model);
-    let rows = sys.rows;
     for (k, o) in obs.iter().enumerate() {
         let chain = chain_for(&base, o, model);
         let p = chain.point_jacobian(&o.q, &o.r, params, jw, cols);
-        let w = 1.0 / o.sigma_mm;
-        for a in 0..3 {
-            sys.e[3 * k + a] = (o.target[a] - p[a]) * w;
-            for (c, col) in cols.iter().enumerate() {
-                sys.j[c * rows + 3 * k + a] = col[a] * w;
-            }
-        }
+        sys.set_block(k, o, &p, cols);
     }
-}
-
-/// Weighted cost and raw residuals of `model`.
-fn evaluate(
-    model: &RobotModel,
-    obs: &[Observation],
-    residuals: Option<&mut Vec<Vector3<f64>>>,
-) -> f64 {
-    let base = Chain::new(model);
-    let mut ws = Workspace::new();
-    let mut cost = 0.0;
-    let mut res = residuals;
-    if let Some(r) = res.as_deref_mut() {
-        r.clear();
-    }
-    for o in obs {
-        let chain = chain_for(&base, o, model);
-        // `pose`: a rigid model's pose without the torque pass it does not depend on.
-        let p = chain.pose(&o.q, &mut ws).transform_point(&o.r);
-        let d = o.target - p;
-        cost += d.norm_squared() / (o.sigma_mm * o.sigma_mm);
-        if let Some(r) = res.as_deref_mut() {
-            r.push(d);
-        }
-    }
-    cost
 }
 
 /// The characteristic arm length L of a model, mm: the sum of every link length and
@@ -342,7 +340,13 @@ pub fn characteristic_length_mm(model: &RobotModel) -> f64 {
 /// undetermined at the torques the arm does see.
 pub fn physical_scales(model: &RobotModel, obs: &[Observation], params: &[ParamId]) -> Vec<f64> {
     let length = characteristic_length_mm(model);
-    let torque = typical_torques(model, obs);
+    // The torque pass only where a compliance is among the parameters.
+    let compliance = params.iter().any(|p| matches!(p.kind(), ParamKind::C(_)));
+    let torque = if compliance {
+        typical_torques(model, obs)
+    } else {
+        [0.0; 6]
+    };
     let most = torque.iter().copied().fold(0.0, f64::max);
     params
         .iter()
@@ -376,58 +380,6 @@ fn typical_torques(model: &RobotModel, obs: &[Observation]) -> [f64; 6] {
     sum.map(|s| (s / n).sqrt())
 }
 
-/// Singular values and vectors of the scaled Jacobian: column scales, U (3n × m), s,
-/// V (m × m), all column-major.
-struct ScaledSvd {
-    scale: Vec<f64>,
-    /// How the projections Uᵀe are formed.
-    left: Left,
-    s: Vec<f64>,
-    v: Vec<f64>,
-    /// Columns that are identically zero (parameter with no effect at all).
-    dead: Vec<usize>,
-}
-
-/// The left side of the SVD: U itself (3n × m, column-major), or the scaled Jacobian
-/// whose products with V give U·S (the eigen path never forms U).
-enum Left {
-    U(Vec<f64>),
-    Scaled(Vec<f64>),
-}
-
-impl ScaledSvd {
-    /// Uᵀe for the weighted residuals `e`: one value per singular direction (0 for a zero
-    /// singular value).
-    fn ute(&self, e: &[f64]) -> Vec<f64> {
-        let (rows, m) = (e.len(), self.s.len());
-        match &self.left {
-            Left::U(u) => (0..m)
-                .map(|c| (0..rows).map(|r| u[c * rows + r] * e[r]).sum())
-                .collect(),
-            Left::Scaled(js) => {
-                // uₖ = J vₖ / sₖ, so uₖᵀe = vₖᵀ (Jᵀe) / sₖ.
-                let jte: Vec<f64> = (0..m)
-                    .map(|k| (0..rows).map(|r| js[k * rows + r] * e[r]).sum())
-                    .collect();
-                (0..m)
-                    .map(|c| {
-                        if self.s[c] > 0.0 {
-                            (0..m).map(|k| self.v[c * m + k] * jte[k]).sum::<f64>() / self.s[c]
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect()
-            }
-        }
-    }
-
-    /// The largest singular value.
-    fn smax(&self) -> f64 {
-        self.s.iter().copied().fold(0.0, f64::max)
-    }
-}
-
 /// A step moving no point by more than this (mm) keeps the last Jacobian for the
 /// statistics.
 const STATS_MOVE_MM: f64 = 1e-4;
@@ -437,203 +389,18 @@ const STATS_MOVE_MM: f64 = 1e-4;
 /// divided by σ, so σ brings them back to mm).
 fn largest_point_move_mm(sys: &System, obs: &[Observation], scale: &[f64], step: &[f64]) -> f64 {
     let rows = sys.rows;
-    let mut worst: f64 = 0.0;
-    for (k, o) in obs.iter().enumerate() {
-        let mut d2 = 0.0;
-        for a in 0..3 {
-            let r = 3 * k + a;
-            let d: f64 = (0..sys.m)
-                .map(|c| sys.j[c * rows + r] * step[c] / scale[c])
-                .sum();
-            d2 += d * d;
-        }
-        worst = worst.max(d2.sqrt() * o.sigma_mm);
-    }
-    worst
-}
-
-/// Condition number (σmax / σmin of the scaled Jacobian) up to which the singular values
-/// and vectors are taken from the eigen-decomposition of JᵀJ: its eigenvalues carry an
-/// absolute error of ~ε·σmax², so σmin comes out to a relative ~ε·cond² ≤ 1e-8 there.
-/// Worse-conditioned (near rank-deficient) systems get faer's SVD of J itself, which
-/// resolves singular values down to ε·σmax and so tells an unobservable direction
-/// reliably.
-pub const EIGEN_MAX_CONDITION: f64 = 1e4;
-
-/// Singular values (descending) and right singular vectors (column-major, m × m) of the
-/// column-major `rows × m` matrix `js` from the eigen-decomposition of `jsᵀjs`, or None
-/// if the matrix is too ill-conditioned for it (see [`EIGEN_MAX_CONDITION`]).
-fn svd_by_eigen(js: &[f64], rows: usize, m: usize) -> Option<(Vec<f64>, Vec<f64>)> {
-    let mut g = vec![0.0; m * m];
-    normal::gram_into(js, rows, m, None, &mut g);
-    svd_of_gram(g, m)
-}
-
-/// [`svd_by_eigen`] from the Gram matrix `g = jsᵀjs` (m × m) itself.
-fn svd_of_gram(g: Vec<f64>, m: usize) -> Option<(Vec<f64>, Vec<f64>)> {
-    let eig = nalgebra::linalg::SymmetricEigen::new(nalgebra::DMatrix::from_vec(m, m, g));
-    let mut order: Vec<usize> = (0..m).collect();
-    order.sort_by(|&x, &y| eig.eigenvalues[y].total_cmp(&eig.eigenvalues[x]));
-    let lmax = eig.eigenvalues[order[0]];
-    let lmin = eig.eigenvalues[order[m - 1]];
-    if !(lmax > 0.0 && lmin > 0.0 && lmax / lmin <= EIGEN_MAX_CONDITION * EIGEN_MAX_CONDITION) {
-        return None;
-    }
-    let s = order.iter().map(|&k| eig.eigenvalues[k].sqrt()).collect();
-    let mut v = vec![0.0; m * m];
-    for (c, &k) in order.iter().enumerate() {
-        for r in 0..m {
-            v[c * m + r] = eig.eigenvectors[(r, k)];
+    // J · (step / scale), column by column (J is column-major).
+    let mut moved = vec![0.0; rows];
+    for c in 0..sys.m {
+        let f = step[c] / scale[c];
+        for (d, j) in moved.iter_mut().zip(&sys.j[c * rows..(c + 1) * rows]) {
+            *d += j * f;
         }
     }
-    Some((s, v))
-}
-
-/// faer's thin SVD of the column-major `rows × m` matrix `js`: U, s, V column-major.
-fn svd_by_faer(js: &[f64], rows: usize, m: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-    let a = MatRef::from_column_major_slice(js, rows, m);
-    let svd = a.thin_svd().map_err(|e| CoreError::Numerical {
-        what: format!("SVD did not converge ({e:?})"),
-    })?;
-    let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
-    let mut uu = vec![0.0; rows * m];
-    let mut vv = vec![0.0; m * m];
-    let mut ss = vec![0.0; m];
-    for c in 0..m {
-        ss[c] = s[c];
-        for r in 0..rows {
-            uu[c * rows + r] = u[(r, c)];
-        }
-        for r in 0..m {
-            vv[c * m + r] = v[(r, c)];
-        }
-    }
-    Ok((uu, ss, vv))
-}
-
-/// `sys.j` with column `c` divided by `scale[c]`; an error if anything is not finite.
-fn scaled_columns(sys: &System, scale: &[f64]) -> Result<Vec<f64>> {
-    let rows = sys.rows;
-    let mut js = sys.j.clone();
-    for (c, s) in scale.iter().enumerate() {
-        for x in &mut js[c * rows..(c + 1) * rows] {
-            *x /= s;
-        }
-    }
-    if js.iter().any(|x| !x.is_finite()) {
-        return Err(CoreError::Numerical {
-            what: "the identification Jacobian has non-finite entries".into(),
-        });
-    }
-    Ok(js)
-}
-
-/// The decomposition of the Jacobian with columns divided by the physical `scale`
-/// (module docs): eigen path when well conditioned, faer's SVD otherwise. `gram`: the
-/// Gram matrix of exactly those columns if already formed (a normal-equation step's).
-fn scaled_svd(sys: &System, physical: &[f64], gram: Option<&[f64]>) -> Result<ScaledSvd> {
-    let (rows, m) = (sys.rows, sys.m);
-    let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c) / physical[c]).collect();
-    let max_norm = norms.iter().copied().fold(0.0, f64::max).max(1e-300);
-    let dead: Vec<usize> = (0..m).filter(|&c| norms[c] <= 1e-14 * max_norm).collect();
-    // A dead column keeps scale 1: it is zero whatever its scale, and 1 keeps it finite.
-    let scale: Vec<f64> = (0..m)
-        .map(|c| if dead.contains(&c) { 1.0 } else { physical[c] })
-        .collect();
-    let js = scaled_columns(sys, &scale)?;
-    let eigen = match gram {
-        Some(g) if dead.is_empty() => svd_of_gram(g.to_vec(), m),
-        _ if dead.is_empty() => svd_by_eigen(&js, rows, m),
-        _ => None,
-    };
-    if let Some((s, v)) = eigen {
-        return Ok(ScaledSvd {
-            scale,
-            left: Left::Scaled(js),
-            s,
-            v,
-            dead,
-        });
-    }
-    let (u, s, v) = svd_by_faer(&js, rows, m)?;
-    Ok(ScaledSvd {
-        scale,
-        left: Left::U(u),
-        s,
-        v,
-        dead,
-    })
-}
-
-/// Singular values (descending) of the Jacobian with unit-RMS columns (‖J_j‖/√n): the
-/// scaling of the observability indices and of DETMAX, reported for comparison with them.
-/// `known`: a Gram matrix of the same Jacobian already formed and the column scales it
-/// was formed with (rescaled here instead of formed again).
-fn rms_singular_values(
-    sys: &System,
-    n_obs: usize,
-    known: Option<(&[f64], &[f64])>,
-) -> Result<Vec<f64>> {
-    let (rows, m) = (sys.rows, sys.m);
-    let sq = (n_obs.max(1) as f64).sqrt();
-    let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c)).collect();
-    let max_norm = norms.iter().copied().fold(0.0, f64::max).max(1e-300);
-    let scale: Vec<f64> = norms
-        .iter()
-        .map(|&n| if n > 1e-14 * max_norm { n / sq } else { 1.0 })
-        .collect();
-    let mut g = vec![0.0; m * m];
-    match known {
-        Some((gram, by)) => {
-            for a in 0..m {
-                for b in 0..m {
-                    g[a * m + b] = gram[a * m + b] * (by[a] * by[b]) / (scale[a] * scale[b]);
-                }
-            }
-        }
-        None => normal::gram_into(&scaled_columns(sys, &scale)?, rows, m, None, &mut g),
-    }
-    // Only the values: no eigenvectors to accumulate.
-    let g = nalgebra::DMatrix::from_vec(m, m, g);
-    let mut ev: Vec<f64> = g.symmetric_eigenvalues().iter().copied().collect();
-    ev.sort_by(|x, y| y.total_cmp(x));
-    if let (Some(&lmax), Some(&lmin)) = (ev.first(), ev.last())
-        && lmax > 0.0
-        && lmin > 0.0
-        && lmax / lmin <= EIGEN_MAX_CONDITION * EIGEN_MAX_CONDITION
-    {
-        return Ok(ev.iter().map(|l| l.sqrt()).collect());
-    }
-    let js = scaled_columns(sys, &scale)?;
-    let s = MatRef::from_column_major_slice(&js, rows, m)
-        .singular_values()
-        .map_err(|e| CoreError::Numerical {
-            what: format!("SVD did not converge ({e:?})"),
-        })?;
-    Ok(s)
-}
-
-/// The parameters of singular direction `c` (share ≥ 0.1 of the unit vector), largest first.
-fn direction_names(svd: &ScaledSvd, params: &[ParamId], c: usize) -> Vec<String> {
-    let m = params.len();
-    let mut comp: Vec<(f64, usize)> = (0..m).map(|k| (svd.v[c * m + k].abs(), k)).collect();
-    comp.sort_by(|a, b| b.0.total_cmp(&a.0));
-    comp.iter()
-        .filter(|(v, _)| *v >= 0.1)
-        .map(|(_, k)| params[*k].name().to_string())
-        .collect()
-}
-
-/// Indices of the undetermined directions (module docs): numerically null
-/// (s ≤ `rank_tolerance`·s_max) or with an a-priori σ 1/s above `max_std_mm`.
-fn null_directions(svd: &ScaledSvd, opts: &IdentifyOptions) -> Vec<usize> {
-    let smax = svd.smax();
-    (0..svd.s.len())
-        .filter(|&c| {
-            let s = svd.s[c];
-            s <= opts.rank_tolerance * smax || s * opts.max_std_mm < 1.0
-        })
-        .collect()
+    obs.iter()
+        .zip(moved.chunks_exact(3))
+        .map(|(o, d)| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * o.sigma_mm)
+        .fold(0.0, f64::max)
 }
 
 /// Refuse the observations before any work: enough equations, valid σ's.
@@ -702,6 +469,8 @@ struct Solver<'a> {
     nominal: Vec<f64>,
     /// Scratch of the normal-equation steps.
     normal: Normal,
+    /// Scratch of the cost evaluations.
+    residuals: Residuals,
     /// Whether the next step may skip the decomposition ([`normal`]).
     fast: Option<FastPath>,
     /// Whether normal-equation steps may be taken at all (tests compare without them).
@@ -740,6 +509,7 @@ impl<'a> Solver<'a> {
                 .map(|&p| start.param(p) * p.unit().to_internal())
                 .collect(),
             normal: Normal::new(m),
+            residuals: Residuals::new(obs),
             fast: None,
             allow_fast: true,
         }
@@ -755,8 +525,8 @@ impl<'a> Solver<'a> {
     }
 
     /// The cost that is minimised: the weighted residuals' and, with a prior, its part.
-    fn cost(&self, model: &RobotModel) -> f64 {
-        let data = evaluate(model, self.obs, None);
+    fn cost(&mut self, model: &RobotModel) -> f64 {
+        let data = self.residuals.evaluate(model, self.obs, None);
         if self.mu.is_empty() {
             return data;
         }
@@ -765,6 +535,13 @@ impl<'a> Solver<'a> {
 
     /// The Jacobian and residuals at `model`, into `self.sys`.
     fn build(&mut self, model: &RobotModel) {
+        let (obs, params) = (self.obs, self.params);
+        if self
+            .residuals
+            .build_rigid(model, obs, params, &mut self.sys, &mut self.cols)
+        {
+            return;
+        }
         build(
             model,
             self.obs,
@@ -787,6 +564,21 @@ impl<'a> Solver<'a> {
         for it in 0..self.opts.max_iterations {
             self.build(&fit.model);
             self.cost_history.push(fit.cost);
+            // Normal-equation steps from the start where bounds from the normal equations
+            // themselves show every direction determined ([`Normal::determined`]).
+            let first = it == 0 && self.allow_fast && self.mu.is_empty();
+            if self.fast.is_some() || first {
+                let sys = &self.sys;
+                self.normal
+                    .accumulate(&sys.j, &sys.e, sys.rows, &self.physical);
+            }
+            if first {
+                let limits = self.limits();
+                self.fast = self
+                    .normal
+                    .determined(&limits)
+                    .map(|smax2| FastPath { smax: smax2.sqrt() });
+            }
             // A normal-equation step where the rank is known, else the decomposition and
             // its rank check (which may switch the normal-equation steps on).
             let (accepted, svd) = match self.normal_step(&fit.model, fit.cost)? {
@@ -843,15 +635,26 @@ impl<'a> Solver<'a> {
         let smin = svd.s.iter().copied().fold(f64::INFINITY, f64::min);
         let bound = (self.opts.rank_tolerance * smax).max(1.0 / self.opts.max_std_mm);
         let plain = self.mu.is_empty() && null.is_empty() && svd.dead.is_empty();
-        // Without truncation the rank check at the solution refuses what a step made
-        // undetermined; a truncated solution needs its set of directions to stay put.
-        let margin = if self.opts.truncate {
-            DETERMINED_MARGIN
-        } else {
-            1.0
-        };
         let eigen = matches!(svd.left, Left::Scaled(_));
+        let margin = self.limits().margin;
         (self.allow_fast && plain && eigen && smin > margin * bound).then_some(FastPath { smax })
+    }
+
+    /// The bounds a direction is determined within: the rank check's, the eigen path's
+    /// conditioning, and the margin where a truncated solution is asked for.
+    fn limits(&self) -> Limits {
+        Limits {
+            rank_tolerance: self.opts.rank_tolerance,
+            max_std: self.opts.max_std_mm,
+            max_condition: EIGEN_MAX_CONDITION,
+            // Without truncation the rank check at the solution refuses what a step made
+            // undetermined; a truncated solution needs its set of directions to stay put.
+            margin: if self.opts.truncate {
+                DETERMINED_MARGIN
+            } else {
+                1.0
+            },
+        }
     }
 
     /// The damped step of [`Solver::damped_step`] from the normal equations of the
@@ -862,9 +665,6 @@ impl<'a> Solver<'a> {
         let Some(fast) = self.fast.take() else {
             return Ok(None);
         };
-        let sys = &self.sys;
-        self.normal
-            .accumulate(&sys.j, &sys.e, sys.rows, &self.physical);
         let smax2 = fast.smax * fast.smax;
         let mut step = vec![0.0; self.params.len()];
         for _ in 0..12 {
@@ -965,18 +765,25 @@ impl<'a> Solver<'a> {
         Ok(trial)
     }
 
-    /// Residuals, covariance, correlations and indices at the solution of `fit`.
-    fn statistics(mut self, start: &RobotModel, fit: Fit) -> Result<Identification> {
-        let (n, m) = (self.obs.len(), self.params.len());
-        let reused_system = matches!(fit.reusable, Reuse::System);
+    /// The column scales and the covariance of the scaled parameters at the solution of
+    /// `fit` from the decomposition of its Jacobian (and its rank check where normal-
+    /// equation steps skipped it): over the kept directions, with the prior where there
+    /// is one.
+    fn decomposed_covariance(
+        &mut self,
+        reusable: Reuse,
+        model: &RobotModel,
+        var: f64,
+    ) -> Result<(Vec<f64>, Vec<f64>)> {
+        let m = self.params.len();
         // The Jacobian of the last iteration is still the one at the solution if reusable.
-        let svd = match fit.reusable {
+        let svd = match reusable {
             Reuse::Svd(svd) => svd,
             // The last normal-equation step formed this Jacobian's Gram matrix already,
             // in the physical scales (the fast path has no dead column).
             Reuse::System => scaled_svd(&self.sys, &self.physical, Some(self.normal.gram()))?,
             Reuse::Nothing => {
-                self.build(&fit.model);
+                self.build(model);
                 scaled_svd(&self.sys, &self.physical, None)?
             }
         };
@@ -986,15 +793,42 @@ impl<'a> Solver<'a> {
             rank_check(&svd, self.params, self.opts, &mut self.truncated)?;
         }
         let null = null_directions(&svd, self.opts);
-        let mut residuals = Vec::with_capacity(n);
-        let ssr = evaluate(&fit.model, self.obs, Some(&mut residuals));
-        let dof = 3 * n - m;
-        let var = if dof > 0 { ssr / dof as f64 } else { 1.0 };
         let cov = if self.mu.is_empty() {
             covariance(&svd, &null, var)
         } else {
             let kept: Vec<usize> = (0..m).filter(|c| !null.contains(c)).collect();
             crate::prior::covariance(&svd.s, &svd.v, &kept, &self.mu, var)?
+        };
+        Ok((svd.scale, cov))
+    }
+
+    /// Residuals, covariance, correlations and indices at the solution of `fit`.
+    fn statistics(mut self, start: &RobotModel, mut fit: Fit) -> Result<Identification> {
+        let (n, m) = (self.obs.len(), self.params.len());
+        let reused_system = matches!(fit.reusable, Reuse::System);
+        let mut residuals = Vec::with_capacity(n);
+        let ssr = self
+            .residuals
+            .evaluate(&fit.model, self.obs, Some(&mut residuals));
+        let dof = 3 * n - m;
+        let var = if dof > 0 { ssr / dof as f64 } else { 1.0 };
+        // After normal-equation steps, the last step's normal equations are the solution's:
+        // where their bounds show every direction determined, the covariance is var · N⁻¹
+        // and no decomposition is needed ([`Normal::determined`]).
+        let at_solution = Limits {
+            margin: 1.0,
+            ..self.limits()
+        };
+        let by_normal = reused_system
+            && self.fast.is_some()
+            && self.mu.is_empty()
+            && self.normal.determined(&at_solution).is_some();
+        let (scale, cov) = if by_normal {
+            let cov = self.normal.inverse().iter().map(|x| x * var).collect();
+            (self.physical.clone(), cov)
+        } else {
+            let reusable = std::mem::replace(&mut fit.reusable, Reuse::Nothing);
+            self.decomposed_covariance(reusable, &fit.model, var)?
         };
         let estimates = self
             .params
@@ -1004,7 +838,7 @@ impl<'a> Solver<'a> {
                 id: p,
                 nominal: start.param(p),
                 identified: fit.model.param(p),
-                std: cov[k * m + k].max(0.0).sqrt() / (svd.scale[k] * p.unit().to_internal()),
+                std: cov[k * m + k].max(0.0).sqrt() / (scale[k] * p.unit().to_internal()),
                 bias: 0.0,
             })
             .collect();
@@ -1031,23 +865,6 @@ impl<'a> Solver<'a> {
             prior_mm: self.opts.prior_mm.filter(|_| !self.mu.is_empty()),
         })
     }
-}
-
-/// Covariance of the scaled parameters, var · V S⁻² Vᵀ over the kept directions
-/// (row-major m × m).
-fn covariance(svd: &ScaledSvd, null: &[usize], var: f64) -> Vec<f64> {
-    let m = svd.s.len();
-    let mut cov = vec![0.0; m * m];
-    for c in (0..m).filter(|c| !null.contains(c)) {
-        let w = var / (svd.s[c] * svd.s[c]);
-        for a in 0..m {
-            let va = svd.v[c * m + a];
-            for b in 0..m {
-                cov[a * m + b] += w * va * svd.v[c * m + b];
-            }
-        }
-    }
-    cov
 }
 
 /// ρ_ab = cov_ab / √(cov_aa · cov_bb) of every pair (row-major m × m): 1 on the
@@ -1170,68 +987,11 @@ pub(crate) fn design(
     })
 }
 
-/// Refuse (or, with `truncate`, record in `truncated`) undetermined directions; returns
-/// their indices.
-fn rank_check(
-    svd: &ScaledSvd,
-    params: &[ParamId],
-    opts: &IdentifyOptions,
-    truncated: &mut Vec<Vec<String>>,
-) -> Result<Vec<usize>> {
-    let null = null_directions(svd, opts);
-    if null.is_empty() && svd.dead.is_empty() {
-        return Ok(null);
-    }
-    let names = undetermined_names(svd, params, &null);
-    if !opts.truncate {
-        let mut flat: Vec<String> = Vec::new();
-        for n in names.into_iter().flatten() {
-            if !flat.contains(&n) {
-                flat.push(n);
-            }
-        }
-        return Err(CoreError::RankDeficient {
-            unidentifiable: flat,
-        });
-    }
-    // Every direction dropped on the way is listed, once (a direction near the bound
-    // may be dropped at one linearisation and not at another).
-    for d in names {
-        if !truncated.contains(&d) {
-            truncated.push(d);
-        }
-    }
-    Ok(null)
-}
-
-/// The parameters of each undetermined direction: dead columns first, then the `null`
-/// directions; directions over the same parameters (several dropped directions of one
-/// group) once.
-fn undetermined_names(svd: &ScaledSvd, params: &[ParamId], null: &[usize]) -> Vec<Vec<String>> {
-    let mut names: Vec<Vec<String>> = svd
-        .dead
-        .iter()
-        .map(|&k| vec![params[k].name().to_string()])
-        .collect();
-    for &c in null {
-        let d = direction_names(svd, params, c);
-        let mut key = d.clone();
-        key.sort();
-        let seen = names.iter().any(|n| {
-            let mut k = n.clone();
-            k.sort();
-            k == key
-        });
-        if !seen {
-            names.push(d);
-        }
-    }
-    names
-}
-
 #[cfg(test)]
 mod tests {
+    use super::decomposition::svd_by_eigen;
     use super::*;
+    use faer::MatRef;
     use rand::{Rng, SeedableRng};
 
     /// A column-major `rows × m` matrix with singular values spread over `cond`.

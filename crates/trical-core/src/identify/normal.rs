@@ -35,6 +35,22 @@ pub(super) struct Normal {
     g: Vec<f64>,
     /// The Cholesky factor (lower triangle, row-major).
     l: Vec<f64>,
+    /// The λ `l` is the factor of `N + λI` for (None: not factored since `N` changed).
+    factored: Option<f64>,
+    /// `N⁻¹` (row-major), and the scratch of its inversion.
+    inv: Vec<f64>,
+    w: Vec<f64>,
+}
+
+/// What [`Normal::determined`] holds the bounds to: the rank check's refusal bounds and
+/// the eigen path's conditioning ([`super::IdentifyOptions`], [`super::EIGEN_MAX_CONDITION`]).
+pub(super) struct Limits {
+    pub(super) rank_tolerance: f64,
+    /// `max_std_mm`.
+    pub(super) max_std: f64,
+    pub(super) max_condition: f64,
+    /// [`DETERMINED_MARGIN`] where a truncated solution is asked for, else 1.
+    pub(super) margin: f64,
 }
 
 impl Normal {
@@ -45,6 +61,9 @@ impl Normal {
             n: vec![0.0; m * m],
             g: vec![0.0; m],
             l: vec![0.0; m * m],
+            factored: None,
+            inv: vec![0.0; m * m],
+            w: vec![0.0; m * m],
         }
     }
 
@@ -52,6 +71,7 @@ impl Normal {
     /// column scales `scale`.
     pub(super) fn accumulate(&mut self, j: &[f64], e: &[f64], rows: usize, scale: &[f64]) {
         gram_into(j, rows, self.m, Some(scale), &mut self.n);
+        self.factored = None;
         for (a, g) in self.g.iter_mut().enumerate() {
             *g = dot(&j[a * rows..(a + 1) * rows], e) / scale[a];
         }
@@ -65,6 +85,92 @@ impl Normal {
     /// Solve `(N + λI) x = g` into `x`; false (x unspecified) when a pivot falls below
     /// [`PIVOT_FLOOR`] of its diagonal entry or is not a positive number.
     pub(super) fn solve(&mut self, lambda: f64, x: &mut [f64]) -> bool {
+        if !self.factor(lambda) {
+            return false;
+        }
+        let (m, l) = (self.m, &self.l);
+        // L y = g, then Lᵀ x = y.
+        for i in 0..m {
+            x[i] = (self.g[i] - dot(&l[i * m..i * m + i], &x[..i])) / l[i * m + i];
+        }
+        for i in (0..m).rev() {
+            let mut s = x[i];
+            for k in i + 1..m {
+                s -= l[k * m + i] * x[k];
+            }
+            x[i] = s / l[i * m + i];
+        }
+        true
+    }
+
+    /// Whether `N` shows every direction determined without a decomposition, from bounds
+    /// on its extreme eigenvalues (the squared singular values of the scaled Jacobian):
+    /// `s_max² ≤ tr N` and `s_min² ≥ 1 / ‖N⁻¹‖_F` (the Frobenius norm bounds the
+    /// spectral one). Determined: the Cholesky factor exists, the conditioning is within
+    /// the eigen path's (`s_max/s_min ≤ max_condition`) and
+    /// `s_min > margin · max(rank_tolerance · s_max, 1/max_std)`, the refusal bounds of
+    /// the decomposition's rank check. The bounds are loose by at most √m in s_max and
+    /// m^¼ in s_min, so a doubtful case goes to the decomposition, never the other way.
+    /// Some(the bound on s_max²) when determined, and then [`Normal::inverse`] is N⁻¹.
+    pub(super) fn determined(&mut self, limits: &Limits) -> Option<f64> {
+        let m = self.m;
+        let trace: f64 = (0..m).map(|i| self.n[i * m + i]).sum();
+        if !(trace.is_finite() && trace > 0.0 && self.factor(0.0)) {
+            return None;
+        }
+        self.invert();
+        let frobenius = self.inv.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !frobenius.is_finite() || frobenius <= 0.0 {
+            return None;
+        }
+        let (smax2, smin2) = (trace, 1.0 / frobenius);
+        let bound = (limits.rank_tolerance * smax2.sqrt()).max(1.0 / limits.max_std);
+        let conditioned = smax2 <= limits.max_condition * limits.max_condition * smin2;
+        (conditioned && smin2.sqrt() > limits.margin * bound).then_some(smax2)
+    }
+
+    /// `N⁻¹` (row-major m × m) as [`Normal::determined`] last formed it: the covariance of
+    /// the scaled parameters per unit variance.
+    pub(super) fn inverse(&self) -> &[f64] {
+        &self.inv
+    }
+
+    /// `N⁻¹ = L⁻ᵀ L⁻¹` from the factor of `N` into `self.inv`.
+    fn invert(&mut self) {
+        let m = self.m;
+        let l = &self.l;
+        // L⁻¹ (lower triangle, row-major) into the upper-left of `w`, column by column.
+        let w = &mut self.w;
+        w.fill(0.0);
+        for c in 0..m {
+            w[c * m + c] = 1.0 / l[c * m + c];
+            for i in c + 1..m {
+                let mut s = 0.0;
+                for k in c..i {
+                    s += l[i * m + k] * w[k * m + c];
+                }
+                w[i * m + c] = -s / l[i * m + i];
+            }
+        }
+        for a in 0..m {
+            for b in a..m {
+                let mut s = 0.0;
+                for k in b..m {
+                    s += w[k * m + a] * w[k * m + b];
+                }
+                self.inv[a * m + b] = s;
+                self.inv[b * m + a] = s;
+            }
+        }
+    }
+
+    /// The Cholesky factor of `N + λI` into `self.l`; false when a pivot falls below
+    /// [`PIVOT_FLOOR`] of its diagonal entry or is not a positive number.
+    fn factor(&mut self, lambda: f64) -> bool {
+        if self.factored == Some(lambda) {
+            return true;
+        }
+        self.factored = None;
         let m = self.m;
         let (n, l) = (&self.n, &mut self.l);
         for i in 0..m {
@@ -82,33 +188,36 @@ impl Normal {
                 }
             }
         }
-        // L y = g, then Lᵀ x = y.
-        for i in 0..m {
-            x[i] = (self.g[i] - dot(&l[i * m..i * m + i], &x[..i])) / l[i * m + i];
-        }
-        for i in (0..m).rev() {
-            let mut s = x[i];
-            for k in i + 1..m {
-                s -= l[k * m + i] * x[k];
-            }
-            x[i] = s / l[i * m + i];
-        }
+        self.factored = Some(lambda);
         true
     }
 }
 
 /// The Gram matrix `D jᵀj D` (m × m, symmetric, so row- and column-major alike) of the
 /// column-major `rows × m` matrix `j`, `D = diag(1/scale)` (identity without `scale`):
-/// one dot product of two columns per entry of the upper triangle.
+/// the lower triangle by faer's triangular product (its SIMD kernels, 2.5× the column
+/// dot products here), then scaled and mirrored.
 pub(super) fn gram_into(j: &[f64], rows: usize, m: usize, scale: Option<&[f64]>, out: &mut [f64]) {
-    let col = |c: usize| &j[c * rows..(c + 1) * rows];
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+    let jm = faer::MatRef::from_column_major_slice(j, rows, m);
+    let mut g = faer::MatMut::from_column_major_slice_mut(out, m, m);
+    matmul(
+        g.as_mut(),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        jm.transpose(),
+        BlockStructure::Rectangular,
+        jm,
+        BlockStructure::Rectangular,
+        1.0,
+        faer::Par::Seq,
+    );
     let s = |c: usize| scale.map_or(1.0, |s| s[c]);
-    for a in 0..m {
-        let ca = col(a);
-        for b in a..m {
-            let v = dot(ca, col(b)) / (s(a) * s(b));
-            out[a * m + b] = v;
-            out[b * m + a] = v;
+    for b in 0..m {
+        for a in b..m {
+            let v = g[(a, b)] / (s(a) * s(b));
+            g[(a, b)] = v;
+            g[(b, a)] = v;
         }
     }
 }
@@ -179,6 +288,63 @@ mod tests {
         }
     }
 
+    fn limits(max_std: f64) -> Limits {
+        Limits {
+            rank_tolerance: 1e-8,
+            max_std,
+            max_condition: 1e4,
+            margin: 1.0,
+        }
+    }
+
+    #[test]
+    fn determined_holds_bounds_of_the_eigenvalues_and_gives_the_inverse() {
+        // A random 60 × 7 system scaled over two decades, against nalgebra's eigenvalues
+        // and inverse of the same N.
+        let (rows, m) = (60, 7);
+        let mut seed = 99u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let j: Vec<f64> = (0..rows * m)
+            .map(|k| next() * (1.0 + (k / rows) as f64 * 15.0))
+            .collect();
+        let scale: Vec<f64> = (0..m).map(|k| 0.5 + k as f64).collect();
+        let mut normal = Normal::new(m);
+        normal.accumulate(&j, &vec![0.0; rows], rows, &scale);
+        let n = nalgebra::DMatrix::from_row_slice(m, m, normal.gram());
+        let ev = n.clone().symmetric_eigenvalues();
+        let (lmax, lmin) = (ev.max(), ev.min());
+        let smax2 = normal.determined(&limits(1.0)).expect("well determined");
+        assert!(smax2 >= lmax, "trace bound {smax2} below λmax {lmax}");
+        let frob = normal.inverse().iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(
+            1.0 / frob <= lmin,
+            "Frobenius bound {} above λmin {lmin}",
+            1.0 / frob
+        );
+        let inv = n.try_inverse().expect("invertible");
+        for a in 0..m {
+            for b in 0..m {
+                let (x, y) = (normal.inverse()[a * m + b], inv[(a, b)]);
+                assert!(
+                    (x - y).abs() <= 1e-12 * inv.amax(),
+                    "N⁻¹[{a},{b}] {x} vs {y}"
+                );
+            }
+        }
+        // A σ bound above what the data give (1/s_min² of every direction exceeds it):
+        // in doubt, so the caller decomposes.
+        assert!(normal.determined(&limits(0.1 / lmin.sqrt())).is_none());
+        // Columns scaled so that the condition exceeds the eigen path's: in doubt.
+        let wide: Vec<f64> = (0..m).map(|k| 10f64.powi(3 * k as i32)).collect();
+        normal.accumulate(&j, &vec![0.0; rows], rows, &wide);
+        assert!(normal.determined(&limits(1e30)).is_none());
+    }
+
     #[test]
     fn a_dependent_column_puts_the_rank_in_doubt() {
         let (rows, m) = (30, 3);
@@ -192,6 +358,7 @@ mod tests {
         let mut normal = Normal::new(m);
         normal.accumulate(&j, &vec![1.0; rows], rows, &[1.0; 3]);
         assert!(!normal.solve(0.0, &mut [0.0; 3]));
+        assert!(normal.determined(&limits(1.0)).is_none());
         j[2 * rows + 7] += 0.5; // now independent
         normal.accumulate(&j, &vec![1.0; rows], rows, &[1.0; 3]);
         assert!(normal.solve(0.0, &mut [0.0; 3]));

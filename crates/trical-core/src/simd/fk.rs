@@ -17,6 +17,12 @@ use super::sincos::sin_cos;
 use crate::chain::{Chain, Joints};
 use crate::frame::Frame;
 
+/// Values a frame is written as: the rotation column-major (9), then the origin (3).
+pub const FRAME_VALUES: usize = 12;
+
+/// Values a pose's frames are written as: F0..F6 and the TCP.
+pub const FRAMES_WIDTH: usize = 8 * FRAME_VALUES;
+
 /// A frame of every lane: rotation columns `r[col][row]` and origin `p`.
 #[derive(Debug, Clone, Copy)]
 struct Frames<S: Simd> {
@@ -215,6 +221,37 @@ impl<S: Simd> Group<S> {
                 *v = b[k];
             }
             o[12..].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        }
+    }
+
+    /// Lane `k`'s world frames F0..F6 and TCP, 12 values a frame (the rotation
+    /// column-major, then the origin: [`FRAME_VALUES`]), for every lane.
+    #[inline(always)]
+    pub fn write_frames(&self, out: &mut [f64]) {
+        let mut buf = [[0.0; MAX_LANES]; FRAMES_WIDTH];
+        for (f, b) in self
+            .frames
+            .iter()
+            .chain([&self.tcp])
+            .zip(buf.chunks_exact_mut(12))
+        {
+            for col in 0..3 {
+                for row in 0..3 {
+                    f.r[col][row].store(&mut b[3 * col + row]);
+                }
+            }
+            for row in 0..3 {
+                f.p[row].store(&mut b[9 + row]);
+            }
+        }
+        for (k, o) in out
+            .chunks_exact_mut(FRAMES_WIDTH)
+            .take(S::F64_LANES)
+            .enumerate()
+        {
+            for (v, b) in o.iter_mut().zip(&buf) {
+                *v = b[k];
+            }
         }
     }
 

@@ -16,6 +16,7 @@ use pulp::{Simd, WithSimd};
 
 use crate::chain::{Chain, Joints, Workspace};
 use fk::Group;
+pub use fk::{FRAME_VALUES, FRAMES_WIDTH};
 pub use lanes::MAX_LANES;
 
 /// An instruction set a batch kernel can run on.
@@ -91,6 +92,8 @@ enum Output {
     PoseRows,
     /// The six holding torques (N·m).
     Torques,
+    /// The world frames F0..F6 and the TCP ([`FRAMES_WIDTH`] values).
+    Frames,
 }
 
 impl Output {
@@ -98,6 +101,7 @@ impl Output {
         match self {
             Output::PoseRows => 16,
             Output::Torques => 6,
+            Output::Frames => FRAMES_WIDTH,
         }
     }
 
@@ -110,6 +114,14 @@ impl Output {
                 }
             }
             Output::Torques => out.copy_from_slice(&chain.holding_torques(q, ws)),
+            Output::Frames => {
+                chain.pose(q, ws);
+                let frames = ws.frames.iter().chain([&ws.tcp]);
+                for (f, o) in frames.zip(out.chunks_exact_mut(FRAME_VALUES)) {
+                    o[..9].copy_from_slice(f.r.as_slice());
+                    o[9..].copy_from_slice(f.p.as_slice());
+                }
+            }
         }
     }
 }
@@ -156,6 +168,7 @@ impl WithSimd for Batch<'_> {
             match self.what {
                 Output::PoseRows => Group::eval(s, self.chain, &q, false).write_tcp_rows(out),
                 Output::Torques => Group::eval(s, self.chain, &q, true).write_torques(out),
+                Output::Frames => Group::eval(s, self.chain, &q, false).write_frames(out),
             }
         }
     }
@@ -181,6 +194,15 @@ fn run(chain: &Chain, qs: &[Joints], out: &mut [f64], what: Output, isa: Isa) {
 /// both hold), on one thread and instruction set `isa`. No torque pass for a rigid model.
 pub fn poses_row_major(chain: &Chain, qs: &[Joints], out: &mut [f64], isa: Isa) {
     run(chain, qs, out, Output::PoseRows, isa);
+}
+
+/// The world frames F0..F6 and the TCP of every joint set ([`FRAMES_WIDTH`] values a
+/// pose, [`FRAME_VALUES`] a frame: the rotation column-major, then the origin; after
+/// compliance, as [`Chain::fk`] leaves them in its workspace) into `out`, on one thread
+/// and instruction set `isa`: what the identification Jacobian of a rigid model is made
+/// from ([`Chain::point_jacobian_from_frames`]).
+pub fn frames(chain: &Chain, qs: &[Joints], out: &mut [f64], isa: Isa) {
+    run(chain, qs, out, Output::Frames, isa);
 }
 
 /// The holding torques of every joint set (N·m, six a pose) into `out`, on one thread

@@ -5,15 +5,9 @@
 //! to the scalar path (NaN, ±∞, 1e308).
 
 use super::*;
-use crate::RobotModel;
 use rand::{Rng, SeedableRng, rngs::StdRng};
 
-fn model(file: &str) -> RobotModel {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/robots")
-        .join(file);
-    RobotModel::from_toml_str(&std::fs::read_to_string(path).expect("data file")).expect("valid")
-}
+use crate::test_models::shipped as model;
 
 /// The shipped KR6 models and UR5e, and the thesis model with transmission errors, a
 /// payload, no compliance on joint 2 and a tilted gravity direction.
@@ -163,5 +157,54 @@ fn a_short_output_writes_only_the_poses_it_holds() {
         let mut want = vec![0.0; 16 * 5];
         poses_row_major(&chain, &qs[..5], &mut want, Isa::Scalar);
         compare(&out[..16 * 5], &want, 16, 1e-9, isa.name());
+    }
+}
+
+#[test]
+fn every_instruction_set_gives_the_frames_of_the_scalar_chain() {
+    // The frames the identification Jacobian is built from: F0..F6 and the TCP as
+    // Chain::fk leaves them in its workspace (after compliance), each instruction set to
+    // 1e-9 mm and 1e-12 in rotation; the scalar path is the workspace itself.
+    for (name, chain) in chains() {
+        let qs = joint_sets(&chain, 257, 23);
+        let n = qs.len();
+        let mut ws = Workspace::new();
+        let mut want = vec![0.0; FRAMES_WIDTH * n];
+        for (q, o) in qs.iter().zip(want.chunks_exact_mut(FRAMES_WIDTH)) {
+            chain.fk(q, &mut ws);
+            for (f, v) in ws
+                .frames
+                .iter()
+                .chain([&ws.tcp])
+                .zip(o.chunks_exact_mut(FRAME_VALUES))
+            {
+                for col in 0..3 {
+                    for row in 0..3 {
+                        v[3 * col + row] = f.r[(row, col)];
+                    }
+                }
+                v[9..].copy_from_slice(&[f.p.x, f.p.y, f.p.z]);
+            }
+        }
+        for isa in Isa::available() {
+            let mut got = vec![f64::NAN; FRAMES_WIDTH * n];
+            frames(&chain, &qs, &mut got, isa);
+            compare(
+                &got,
+                &want,
+                FRAMES_WIDTH,
+                1e-9,
+                &format!("{name} {} frames", isa.name()),
+            );
+            for (g, w) in got.chunks(FRAME_VALUES).zip(want.chunks(FRAME_VALUES)) {
+                for (a, b) in g[..9].iter().zip(&w[..9]) {
+                    assert!(
+                        (a - b).abs() < 1e-12,
+                        "{name} {}: rotation {a} vs {b}",
+                        isa.name()
+                    );
+                }
+            }
+        }
     }
 }
