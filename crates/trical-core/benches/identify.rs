@@ -45,37 +45,15 @@ fn bench(c: &mut Criterion) {
     }
     let points = sim::tracker_points(&rigid, 80, 10.0, &Noise::default(), 3).expect("points");
     let point_obs = point_observations(&points, 0.01).expect("observations");
-    let names = [
-        "base_x",
-        "base_y",
-        "base_z",
-        "base_alpha",
-        "base_beta",
-        "base_gamma",
-        "alpha1",
-        "alpha2",
-        "alpha3",
-        "alpha4",
-        "alpha5",
-        "a1",
-        "a2",
-        "a3",
-        "a4",
-        "a5",
-        "d3",
-        "d4",
-        "d5",
-        "d6",
-        "theta2",
-        "theta3",
-        "theta4",
-        "theta5",
-        "theta6",
-    ];
-    let point_params: Vec<ParamId> = names
-        .iter()
-        .map(|n| ParamId::from_name(n).expect("name"))
+    // The base frame, α1..α5, a1..a5, d3..d6, θ2..θ6 (the script's PARAMS).
+    let ranges = [("alpha", 1..6), ("a", 1..6), ("d", 3..7), ("theta", 2..7)];
+    let point_params: Vec<ParamId> = ParamId::all()
+        .filter(|p| p.name().starts_with("base_"))
+        .chain(ranges.into_iter().flat_map(|(n, r)| {
+            r.map(move |i| ParamId::from_name(&format!("{n}{i}")).expect("name"))
+        }))
         .collect();
+    assert_eq!(point_params.len(), 25);
     c.bench_function("identify_80_tracker_points_25_parameters", |b| {
         b.iter(|| {
             black_box(
