@@ -711,6 +711,9 @@ struct Session<'a> {
     folder: Folder,
     recorded: usize,
     total: usize,
+    /// The poses this session measures that were not recorded when it started
+    /// ([`for_this_session`]).
+    session_poses: usize,
     summary: Summary,
     settings: &'a CampaignSettings,
     readback: Readback,
@@ -826,6 +829,7 @@ impl Session<'_> {
             done: self.recorded,
             total: self.total,
             measured_now: self.summary.measured,
+            session_poses: self.session_poses,
         });
     }
 
@@ -1077,6 +1081,16 @@ struct Setup {
     carrying: Option<f64>,
 }
 
+/// Whether `pose` is measured by a session of `settings`: on its placement of the
+/// artifact and with its payload, where the session names them.
+fn for_this_session(settings: &CampaignSettings, pose: &PlannedPose) -> bool {
+    let (k, _) = Artifact::placement_of(pose.ball);
+    !(settings.placement.is_some_and(|on| on != k)
+        || settings
+            .payload_kg
+            .is_some_and(|on| pose.payload_kg.is_some_and(|p| p != on)))
+}
+
 /// Whether pose `idx` is this session's (its placement and payload), and if so the cell
 /// set up for it: the placement announced, a new payload put on the robot (or, with
 /// the session's payload given, only announced).
@@ -1088,11 +1102,7 @@ async fn set_up<R: RobotLink>(
 ) -> Result<bool, CampaignError> {
     let settings = s.settings;
     let (k, _) = Artifact::placement_of(pose.ball);
-    if settings.placement.is_some_and(|on| on != k)
-        || settings
-            .payload_kg
-            .is_some_and(|on| pose.payload_kg.is_some_and(|p| p != on))
-    {
+    if !for_this_session(settings, pose) {
         s.summary.elsewhere += 1;
         return Ok(false);
     }
@@ -1183,6 +1193,9 @@ pub async fn run<R: RobotLink, P: Probe>(
         rec: Some(rec),
         recorded: folder.done.len(),
         total: plan.poses.len(),
+        session_poses: (plan.poses.iter().enumerate())
+            .filter(|(i, p)| !folder.done.contains(&(i + 1)) && for_this_session(settings, p))
+            .count(),
         summary: Summary {
             measured: 0,
             skipped: 0,

@@ -62,7 +62,7 @@ const TOPICS: [(&str, &str); 5] = [
     ),
     (
         "/progress",
-        r#"{"type":"object","title":"trical.Progress","properties":{"pose":{"type":"integer"},"ball":{"type":"integer"},"done":{"type":"integer"},"total":{"type":"integer"},"elapsed_s":{"type":"number"},"left_s":{"type":["number","null"]},"left_from":{"type":"string"}}}"#,
+        r#"{"type":"object","title":"trical.Progress","properties":{"pose":{"type":"integer"},"ball":{"type":"integer"},"done":{"type":"integer"},"total":{"type":"integer"},"elapsed_s":{"type":"number"},"left_poses":{"type":"integer"},"left_s":{"type":["number","null"]},"left_from":{"type":"string"}}}"#,
     ),
 ];
 
@@ -114,6 +114,10 @@ pub struct ProgressNote {
     pub total: usize,
     /// Poses recorded in this session (the rate of the estimate).
     pub measured_now: usize,
+    /// This session's poses not recorded when it started: those of the placement and
+    /// payload it measures (the others wait for their own sessions, so they are not in
+    /// its time left).
+    pub session_poses: usize,
 }
 
 enum Msg {
@@ -309,12 +313,13 @@ impl Writer {
         }
     }
 
-    /// `/progress`: the time left from this session's rate once a pose has been timed,
-    /// from the campaign's estimated cell time before.
+    /// `/progress`: this session's poses left, and the time they take from its rate once
+    /// a pose has been timed, from the campaign's estimated cell time a pose before.
     fn progress_json(&self, p: &ProgressNote) -> String {
         let elapsed = self.started.elapsed().as_secs_f64();
-        let left_poses = p.total.saturating_sub(p.done) as f64;
-        let (left, from) = if p.measured_now > 0 {
+        let left = p.session_poses.saturating_sub(p.measured_now);
+        let left_poses = left as f64;
+        let (left_s, from) = if p.measured_now > 0 {
             (Some(elapsed / p.measured_now as f64 * left_poses), "rate")
         } else {
             let per_pose = self.estimated_s.map(|t| t / p.total.max(1) as f64);
@@ -326,7 +331,8 @@ impl Writer {
             "done": p.done,
             "total": p.total,
             "elapsed_s": elapsed,
-            "left_s": left,
+            "left_poses": left,
+            "left_s": left_s,
             "left_from": from,
         })
         .to_string()

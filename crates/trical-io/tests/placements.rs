@@ -78,6 +78,25 @@ async fn a_real_cell_measures_one_placement_per_session_and_resume_completes_the
         assert_eq!(s.measured, per_placement, "placement {k}");
         assert_eq!(s.skipped, recorded, "placement {k}");
         assert_eq!(s.elsewhere, 24 - recorded - per_placement, "placement {k}");
+        // The trace's time left counts this session's poses only (read back with the
+        // mcap crate's reader): all of them at the start, none at the end, one fewer
+        // with every recorded pose.
+        let bytes = std::fs::read(&s.mcap).unwrap();
+        let left: Vec<u64> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .filter(|m| m.channel.topic == "/progress")
+            .map(|m| {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                v["left_poses"].as_u64().unwrap()
+            })
+            .collect();
+        assert_eq!(left.first(), Some(&(per_placement as u64)), "placement {k}");
+        assert_eq!(left.last(), Some(&0), "placement {k}");
+        assert!(
+            left.windows(2).all(|w| w[1] == w[0] || w[1] + 1 == w[0]),
+            "{left:?}"
+        );
         recorded += per_placement;
         let rows = trical_io::measurements::read_ball_csv(&s.csv).unwrap();
         assert_eq!(rows.len(), recorded);
