@@ -411,12 +411,9 @@ mod frames_tests {
                 let mut buf = vec![0.0; FRAMES_WIDTH * qs.len()];
                 simd::frames(&chain, &qs, &mut buf, isa);
                 for (q, v) in qs.iter().zip(buf.chunks_exact(FRAMES_WIDTH)) {
-                    let frame = |v: &[f64]| Frame {
-                        r: nalgebra::Matrix3::from_column_slice(&v[..9]),
-                        p: Vector3::from_column_slice(&v[9..12]),
-                    };
-                    let f: [Frame; 7] = std::array::from_fn(|i| frame(&v[i * FRAME_VALUES..]));
-                    let tcp = frame(&v[7 * FRAME_VALUES..]);
+                    let f: [Frame; 7] =
+                        std::array::from_fn(|i| simd::frame_from(&v[i * FRAME_VALUES..]));
+                    let tcp = simd::frame_from(&v[7 * FRAME_VALUES..]);
                     let p_want = chain.point_jacobian(q, &r, &params, &mut jw, &mut want);
                     let p_got =
                         chain.point_jacobian_from_frames(q, &f, &tcp, &r, &params, &mut got);

@@ -509,7 +509,7 @@ impl<'a> Solver<'a> {
                 .map(|&p| start.param(p) * p.unit().to_internal())
                 .collect(),
             normal: Normal::new(m),
-            residuals: Residuals::new(obs),
+            residuals: Residuals::new(obs, params),
             fast: None,
             allow_fast: true,
         }

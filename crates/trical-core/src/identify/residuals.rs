@@ -20,7 +20,7 @@ use crate::frame::Frame;
 use crate::model::RobotModel;
 use crate::observation::Observation;
 use crate::params::{ParamId, ParamKind};
-use crate::simd::{self, FRAME_VALUES, FRAMES_WIDTH, Isa};
+use crate::simd::{self, FRAME_VALUES, FRAMES_WIDTH, Isa, frame_from as frame};
 
 use super::System;
 
@@ -35,13 +35,17 @@ pub(super) struct Residuals {
     frames_of: Option<Chain>,
     /// Whether every observation carries the model's payload (one chain for all).
     one_chain: bool,
+    /// Whether a compliance is among the identified parameters (its column needs the
+    /// torques, so the scalar Jacobian).
+    compliance_identified: bool,
     isa: Isa,
 }
 
 impl Residuals {
-    pub(super) fn new(obs: &[Observation]) -> Residuals {
+    pub(super) fn new(obs: &[Observation], params: &[ParamId]) -> Residuals {
         let one_chain = obs.iter().all(|o| o.payload_kg.is_none());
         Residuals {
+            compliance_identified: params.iter().any(|p| matches!(p.kind(), ParamKind::C(_))),
             qs: obs.iter().map(|o| o.q).collect(),
             frames: vec![0.0; FRAMES_WIDTH * obs.len()],
             frames_of: None,
@@ -97,8 +101,7 @@ impl Residuals {
         cols: &mut [[f64; 3]],
     ) -> bool {
         let chain = Chain::new(model);
-        let compliance = params.iter().any(|p| matches!(p.kind(), ParamKind::C(_)));
-        if chain.has_compliance || compliance || !self.one_chain {
+        if chain.has_compliance || self.compliance_identified || !self.one_chain {
             return false;
         }
         self.frames_for(&chain);
@@ -124,16 +127,6 @@ impl Residuals {
             simd::frames(chain, &self.qs, &mut self.frames, self.isa);
             self.frames_of = Some(*chain);
         }
-    }
-}
-
-/// A frame as the batch kernel writes it ([`FRAME_VALUES`]).
-#[inline]
-fn frame(v: &[f64]) -> Frame {
-    let v = &v[..FRAME_VALUES];
-    Frame {
-        r: nalgebra::Matrix3::new(v[0], v[3], v[6], v[1], v[4], v[7], v[2], v[5], v[8]),
-        p: Vector3::new(v[9], v[10], v[11]),
     }
 }
 
@@ -179,7 +172,7 @@ mod tests {
         moved.joints[2].a_mm += 0.3;
         for payloads in [vec![None], vec![None, Some(3.0), Some(0.0)]] {
             let obs = observations(&payloads);
-            let mut res = Residuals::new(&obs);
+            let mut res = Residuals::new(&obs, &[]);
             assert_eq!(res.one_chain, payloads.len() == 1);
             // The same model twice (the frames read again), another, and back.
             for m in [&thesis, &thesis, &moved, &thesis] {

@@ -205,6 +205,16 @@ pub fn frames(chain: &Chain, qs: &[Joints], out: &mut [f64], isa: Isa) {
     run(chain, qs, out, Output::Frames, isa);
 }
 
+/// One frame as [`frames`] writes it, from its [`FRAME_VALUES`] values.
+#[inline]
+pub fn frame_from(values: &[f64]) -> crate::frame::Frame {
+    let v = &values[..FRAME_VALUES];
+    crate::frame::Frame {
+        r: nalgebra::Matrix3::new(v[0], v[3], v[6], v[1], v[4], v[7], v[2], v[5], v[8]),
+        p: nalgebra::Vector3::new(v[9], v[10], v[11]),
+    }
+}
+
 /// The holding torques of every joint set (N·m, six a pose) into `out`, on one thread
 /// and instruction set `isa`.
 pub fn holding_torques(chain: &Chain, qs: &[Joints], out: &mut [f64], isa: Isa) {
