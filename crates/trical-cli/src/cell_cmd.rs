@@ -35,6 +35,11 @@ pub struct NewArgs {
     /// The probe's mass on the flange, kg.
     #[arg(long, default_value_t = LayoutOptions::default().payload_kg, value_name = "KG")]
     payload_kg: f64,
+    /// The extension tube between flange and probe, mm (default: as long as makes the
+    /// TCP's lever from the wrist centre the thesis KR6's in proportion to the reach, in
+    /// 50 mm steps; 0 on an arm the KR6's size).
+    #[arg(long, value_name = "MM")]
+    extension_mm: Option<f64>,
     /// More placements of the artifact, turned about the robot's axis 1 (written into
     /// OUT/artifact.toml as `[[placements]]`; measured one per session).
     #[arg(long, default_value_t = 0, value_name = "N")]
@@ -55,6 +60,7 @@ pub fn run(c: &CellCmd, json: bool) -> anyhow::Result<()> {
     let o = LayoutOptions {
         reach_fraction: a.reach_fraction,
         payload_kg: a.payload_kg,
+        extension_mm: a.extension_mm,
         ..LayoutOptions::default()
     };
     let turns = Some((a.placements, a.placement_span_deg));
@@ -76,6 +82,7 @@ pub fn run(c: &CellCmd, json: bool) -> anyhow::Result<()> {
             "out": a.out.display().to_string(),
             "files": cell.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
             "reach_mm": cell.layout.reach_mm,
+            "extension_mm": cell.layout.extension_mm,
             "base": cell.layout.model.base,
             "identify": cell.layout.model.identified_parameters().iter().map(|p| p.name()).collect::<Vec<_>>(),
             "candidates": per_ball,
@@ -93,6 +100,12 @@ pub fn run(c: &CellCmd, json: bool) -> anyhow::Result<()> {
         "  robot base in the artifact frame: [{:.1}, {:.1}, {:.1}] mm\n",
         b.xyz_mm[0], b.xyz_mm[1], b.xyz_mm[2]
     );
+    if cell.layout.extension_mm > 0.0 {
+        text += &format!(
+            "  the probe on a {:.0} mm extension tube along the flange's axis\n",
+            cell.layout.extension_mm
+        );
+    }
     for (id, n) in &cell.candidates {
         text += &format!("  ball {id}: {n} candidate probe poses\n");
     }

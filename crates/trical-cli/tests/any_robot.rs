@@ -215,8 +215,8 @@ fn the_thesis_kr6_from_its_urdf_gets_the_thesis_artifact_and_calibrates() {
 }
 
 // The issue's bar: within 1.5× the floor. Measured over seeds 1–8: UR5e 1.32, LR Mate
-// 200iD 1.30 on average, single seeds 1.05–1.58 (README, `demo --robot`); here the mean of
-// seeds 1–3.
+// 200iD 1.34 on average, single seeds 1.05–1.62 (BENCHMARKS.md, "Any robot"); here the
+// mean of seeds 1–3.
 #[test]
 fn a_ur_calibrates_to_within_one_and_a_half_times_the_floor() {
     // Embedded library model, found by its data path from any folder.
@@ -236,6 +236,43 @@ fn a_fanuc_calibrates_to_within_one_and_a_half_times_the_floor() {
         "LR Mate 200iD calibrated / floor, seeds 1-3: {r:?}"
     );
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
+}
+
+/// Every model of the library (the `trical data list` entries imported from a URDF), as
+/// the issue asks: the whole simulated calibration runs in a cell proposed for it and
+/// improves on the nominal model by a large factor. Before, the UR5 stopped at an approach
+/// pose aimed past its stretched elbow, and the KR210 and IRB 6640 planned no pose at all
+/// (their wrist capsule bulged over the probe).
+#[test]
+fn every_library_model_runs_the_whole_simulated_calibration() {
+    let (code, out, err) = trical(&["--json", "data", "list"]);
+    assert_eq!(code, 0, "{err}");
+    let list = json(&out);
+    let models: Vec<String> = list["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["about"].as_str().unwrap().contains("URDF"))
+        .map(|f| format!("data/{}", f["path"].as_str().unwrap()))
+        .collect();
+    assert!(models.len() >= 13, "{models:?}");
+    for m in &models {
+        let dir = tempfile::tempdir().unwrap();
+        let (code, out, err) = trical(&[
+            "--json",
+            "demo",
+            "--short",
+            "--robot",
+            m,
+            "--out",
+            s(dir.path()),
+        ]);
+        assert_eq!(code, 0, "{m}: {err}");
+        let v = &json(&out)["validation"];
+        let f = |k: &str| v[k]["mean"].as_f64().unwrap();
+        let improvement = f("nominal") / f("calibrated");
+        assert!(improvement > 5.0, "{m}: nominal / calibrated {improvement}");
+    }
 }
 
 #[test]

@@ -12,6 +12,14 @@
 //!   along the TCP frame's +x, +y, +z with x along the offset and z back toward the
 //!   flange, [`PROBE_PAYLOAD_KG`] on the flange (the probe without the thesis' extra
 //!   weights: a small arm's rated payload may be 3 kg).
+//! - **Extension**: on a larger arm the probe stands on an extension tube along the
+//!   flange's axis, so that the TCP is as far from the wrist centre, in proportion to the
+//!   reach, as on the thesis' KR6 ([`TCP_LEVER_PER_REACH`]), in 50 mm steps. Why: TriCal
+//!   learns the arm's geometry from how the wrist centre moves while the probe turns about
+//!   a ball; with the KR6's 200 mm lever on a KR210 the arm barely moves between the poses
+//!   at one ball, and the calibration extrapolates (BENCHMARKS.md, "Any robot": 2.3–2.7×
+//!   the floor without, about 1.4–1.5× with). Its mass, [`EXTENSION_KG_PER_M`], joins the
+//!   payload; a capsule of [`EXTENSION_RADIUS_MM`] joins the collision model.
 //! - **Placement**: the robot stands on the artifact's table (its mounting plane
 //!   [`TABLE_BELOW_LOWEST_BALL_MM`] plus the wrist capsule's diameter below the lowest
 //!   ball centre: the artifact's stand lifts the balls clear of a large wrist), facing the artifact (its
@@ -51,6 +59,19 @@ pub const UPPER_ARM_RADIUS_PER_REACH: f64 = 0.08;
 pub const WRIST_RADIUS_PER_REACH: f64 = 0.06;
 /// Poses sampled to measure the reach.
 const REACH_SAMPLES: usize = 4000;
+/// The TCP's distance from the wrist centre per mm of the flange's horizontal reach that
+/// the extension restores: the thesis' KR6 R700, 202 mm (80 mm to the flange, the TCP
+/// 120 mm out and 30 mm off axis 6) at 786 mm reach.
+pub const TCP_LEVER_PER_REACH: f64 = 0.257;
+/// Extensions come in steps of this length, mm (and none shorter).
+pub const EXTENSION_STEP_MM: f64 = 50.0;
+/// The extension tube's mass per metre, kg (an estimate: a 50 mm aluminium tube, 5 mm
+/// wall, with its flanges).
+pub const EXTENSION_KG_PER_M: f64 = 2.0;
+/// The extension tube's capsule radius, mm.
+pub const EXTENSION_RADIUS_MM: f64 = 25.0;
+/// The longest extension a layout takes, mm.
+pub const MAX_EXTENSION_MM: f64 = 2000.0;
 
 /// How to lay the cell out.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,8 +80,10 @@ pub struct LayoutOptions {
     pub reach_fraction: f64,
     /// Clearance every collision check keeps, mm.
     pub clearance_mm: f64,
-    /// Probe mass on the flange, kg.
+    /// Probe mass on the flange, kg (without the extension's).
     pub payload_kg: f64,
+    /// The extension between flange and probe, mm; None: the module docs' rule.
+    pub extension_mm: Option<f64>,
 }
 
 impl Default for LayoutOptions {
@@ -69,6 +92,7 @@ impl Default for LayoutOptions {
             reach_fraction: 0.55,
             clearance_mm: 5.0,
             payload_kg: PROBE_PAYLOAD_KG,
+            extension_mm: None,
         }
     }
 }
@@ -98,6 +122,14 @@ impl LayoutOptions {
                 format!("{} kg is not in [0, 1000]", self.payload_kg),
             ));
         }
+        if let Some(e) = self.extension_mm
+            && !(e.is_finite() && (0.0..=MAX_EXTENSION_MM).contains(&e))
+        {
+            return Err(bad(
+                "extension",
+                format!("{e} mm is not in [0, {MAX_EXTENSION_MM}]"),
+            ));
+        }
         Ok(())
     }
 }
@@ -114,6 +146,8 @@ pub struct CellLayout {
     pub placement: Frame,
     /// The flange's horizontal reach from axis 1, mm.
     pub reach_mm: f64,
+    /// The extension between flange and probe, mm (0: the probe on the flange).
+    pub extension_mm: f64,
 }
 
 /// The TCP of the TriCal probe in the thesis' flange frame (F6 of the KR6 model, z back
@@ -166,9 +200,15 @@ pub fn propose_cell(
     robot.validate()?;
     artifact.validate()?;
     let flange = robot.tool.frame();
-    // The thesis' F6 (z toward the wrist) is the flange turned half a turn about x.
-    let probe_frame = flange * Frame::rotation(rot_x(std::f64::consts::PI));
     let reach_mm = horizontal_reach(robot);
+    let extension_mm = o
+        .extension_mm
+        .unwrap_or_else(|| extension_for(robot, reach_mm));
+    // The thesis' F6 (z toward the wrist) is the flange, moved out by the extension,
+    // turned half a turn about x.
+    let probe_frame = flange
+        * Frame::translation(0.0, 0.0, extension_mm)
+        * Frame::rotation(rot_x(std::f64::consts::PI));
     let lowest = artifact
         .balls
         .iter()
@@ -189,9 +229,18 @@ pub fn propose_cell(
     model.base = FrameSpec::of_frame(&(placement * mounting));
     let [tx, ty, tz] = PROBE_TCP_F6;
     model.tool = FrameSpec::of_frame(&(probe_frame * Frame::translation(tx, ty, tz)));
-    let com = probe_frame.transform_point(&Vector3::from(PROBE_COM_F6));
+    // The probe and the extension tube (its mass at its middle) as one payload.
+    let probe_com = probe_frame.transform_point(&Vector3::from(PROBE_COM_F6));
+    let tube_kg = EXTENSION_KG_PER_M * extension_mm / 1000.0;
+    let tube_com = flange.transform_point(&Vector3::new(0.0, 0.0, extension_mm / 2.0));
+    let mass_kg = o.payload_kg + tube_kg;
+    let com = if mass_kg > 0.0 {
+        (probe_com * o.payload_kg + tube_com * tube_kg) / mass_kg
+    } else {
+        probe_com
+    };
     model.payload = Payload {
-        mass_kg: o.payload_kg,
+        mass_kg,
         com_mm: [com[0], com[1], com[2]],
     };
     let set = identifiable_parameters(
@@ -200,7 +249,7 @@ pub fn propose_cell(
         &IdentifiableOptions::default(),
     )?;
     let model = set.apply_to(&model);
-    let collision = collision_model(
+    let mut collision = collision_model(
         &model,
         &mounting,
         &probe_frame,
@@ -209,13 +258,39 @@ pub fn propose_cell(
         reach_mm,
         o,
     );
+    if extension_mm > 0.0 {
+        let (a, b) = (
+            flange.transform_point(&Vector3::zeros()),
+            flange.transform_point(&Vector3::new(0.0, 0.0, extension_mm)),
+        );
+        collision.capsules.push(CapsuleSpec {
+            name: "extension".into(),
+            frame: 6,
+            from_mm: [a[0], a[1], a[2]],
+            to_mm: [b[0], b[1], b[2]],
+            radius_mm: EXTENSION_RADIUS_MM,
+        });
+    }
     collision.validate()?;
     Ok(CellLayout {
         model,
         collision,
         placement,
         reach_mm,
+        extension_mm,
     })
+}
+
+/// The extension of the module docs' rule for `robot` of horizontal reach `reach_mm`:
+/// what brings the TCP's distance from the wrist centre (along the flange's axis) to
+/// [`TCP_LEVER_PER_REACH`] of the reach, in [`EXTENSION_STEP_MM`] steps, rounded down.
+pub fn extension_for(robot: &RobotModel, reach_mm: f64) -> f64 {
+    let chain = Chain::new(robot);
+    // Wrist centre to flange: the last link's offset and the tool frame's.
+    let flange = robot.tool.frame().p.norm() + chain.links[5].p.norm();
+    let probe = -PROBE_TCP_F6[2];
+    let want = TCP_LEVER_PER_REACH * reach_mm - flange - probe;
+    ((want / EXTENSION_STEP_MM).floor() * EXTENSION_STEP_MM).clamp(0.0, MAX_EXTENSION_MM)
 }
 
 /// Most extra placements [`turned_placements`] proposes.
@@ -453,6 +528,11 @@ fn collision_model(
         let trim = r + radius_of((i + 2).min(6)) + o.clearance_mm;
         let end = if next_len < trim && end.norm() > trim {
             end * wrist_clear_fraction(&chain, i, end, trim)
+        } else if i == 5 {
+            // The last link ends at the flange face: its capsule's cap stops there
+            // instead of bulging a radius past it, over the probe (on a large arm it
+            // would swallow the probe's TCP and every ball it touches).
+            end * (1.0 - r / end.norm().max(r)).max(0.0)
         } else {
             end
         };
@@ -568,6 +648,82 @@ mod tests {
         assert!(
             kept < lim / 60f64.to_radians().sin() + 15.0,
             "cut back {kept:.1} mm"
+        );
+    }
+}
+
+#[cfg(test)]
+mod probe_lever_tests {
+    use super::*;
+    use crate::test_models::shipped;
+
+    /// On every size of arm the probe's TCP ends up as far from the wrist centre as the
+    /// rule asks, measured by forward kinematics of the placed model (wrist centre: frame
+    /// 5's origin), and clear of the wrist's own capsule with the ball it touches: the
+    /// capsule's cap stops at the flange face. The KR6-sized arm needs no extension.
+    #[test]
+    fn the_probe_lever_grows_with_the_reach_and_the_ball_clears_the_wrist() {
+        let artifact =
+            Artifact::from_toml_str(include_str!("../../../data/artifacts/thesis-4ball.toml"))
+                .unwrap();
+        let mut ws = Workspace::new();
+        for (file, extended) in [
+            ("kuka-kr6-r900-sixx.toml", true),
+            ("fanuc-lrmate200id.toml", false),
+            ("ur5e.toml", false),
+            ("kuka-kr16-2.toml", true),
+            ("abb-irb6640.toml", true),
+            ("kuka-kr210-l150.toml", true),
+        ] {
+            let layout =
+                propose_cell(&shipped(file), &artifact, &LayoutOptions::default()).unwrap();
+            assert_eq!(layout.extension_mm > 0.0, extended, "{file}");
+            let chain = Chain::new(&layout.model);
+            let q = [0.2, -1.0, 1.1, 0.4, 0.9, -0.3];
+            let tcp = chain.fk(&q, &mut ws).p;
+            let wrist = ws.frames[5].p;
+            let lever = (tcp - wrist).norm();
+            let want = TCP_LEVER_PER_REACH * layout.reach_mm;
+            if extended {
+                // Rounded down to a whole step, measured off axis 6 by the TCP's 30 mm.
+                assert!(
+                    lever <= want + 30.0 && lever > want - EXTENSION_STEP_MM - 5.0,
+                    "{file}: lever {lever:.0} mm, rule {want:.0} mm"
+                );
+            } else {
+                assert!(
+                    lever > want - EXTENSION_STEP_MM,
+                    "{file}: {lever:.0} vs {want:.0}"
+                );
+            }
+            let l5 = layout
+                .collision
+                .capsules
+                .iter()
+                .find(|c| c.name == "link 5")
+                .unwrap();
+            let f5 = ws.frames[5];
+            let (a, b) = (
+                f5.transform_point(&Vector3::from(l5.from_mm)),
+                f5.transform_point(&Vector3::from(l5.to_mm)),
+            );
+            let gap = segment_distance_sq(&a, &b, &tcp, &tcp).sqrt()
+                - l5.radius_mm
+                - artifact.ball_diameter_mm / 2.0;
+            assert!(
+                gap > layout.collision.clearance_mm,
+                "{file}: ball {gap:.1} mm from the wrist"
+            );
+        }
+        let bad = LayoutOptions {
+            extension_mm: Some(f64::NAN),
+            ..LayoutOptions::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("extension")
         );
     }
 }

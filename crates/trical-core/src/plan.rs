@@ -12,7 +12,7 @@
 //! Rejections (counted per reason, `docs/formats.md`): `joint_limits` (no IK solution
 //! `limit_margin_deg` inside the limits), `singular` (|sin θ5| < sin `wrist_min_deg`, the
 //! elbow within `elbow_min_deg` of stretched or folded, or the wrist centre within
-//! `shoulder_min_mm` of axis 1), `collision` (probe or approach pose hits the cell or the
+//! `shoulder_min_mm` of axis 1; the last two at the approach pose too), `collision` (probe or approach pose hits the cell or the
 //! robot itself), `contact` (stem not clear of the probe), `unreachable` (no IK at all).
 
 use nalgebra::{Matrix3, Vector3};
@@ -197,9 +197,12 @@ pub fn stem_clear(r: &Matrix3<f64>, margin: f64) -> bool {
 
 fn singular(chain: &Chain, q: &Joints, ws: &mut Workspace, o: &PlanOptions) -> bool {
     let th5 = chain.links[4].joint_angle(q[4]);
-    if th5.sin().abs() < o.wrist_min_deg.to_radians().sin() {
-        return true;
-    }
+    th5.sin().abs() < o.wrist_min_deg.to_radians().sin() || arm_singular(chain, q, ws, o)
+}
+
+/// The arm's own singularities (elbow stretched or folded, wrist centre on axis 1): where
+/// the TCP cannot move in some direction, however the wrist turns.
+fn arm_singular(chain: &Chain, q: &Joints, ws: &mut Workspace, o: &PlanOptions) -> bool {
     chain.fk(q, ws);
     let f = &ws.frames;
     // Elbow: angle between upper arm (joint 2 → joint 3) and forearm (joint 3 → wrist
@@ -329,6 +332,14 @@ pub fn generate_pool(
                 };
                 if !inside(&chain, &app, margin) {
                     rej.joint_limits += 1;
+                    continue;
+                }
+                // The approach pose is the first target the robot is sent to, and the
+                // campaign may aim it by the measured model error: near an arm
+                // singularity (an elbow almost stretched) that small shift is out of
+                // reach. (Near the wrist's, the wrist still follows.)
+                if arm_singular(&chain, &app, &mut ws, o) {
+                    rej.singular += 1;
                     continue;
                 }
                 chain.fk(&app, &mut ws);

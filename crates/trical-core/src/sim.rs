@@ -75,12 +75,22 @@ impl Default for ErrorMagnitudes {
 /// 0.2–0.3° at A2 and the wrist under its payload.
 pub const TRUE_DEFLECTION_DEG: f64 = 0.2;
 
+/// The reach at which [`ErrorMagnitudes::default`]'s base rotation is the registration
+/// error of a cell, mm: the thesis' KR6 R700's (0.3° there moves the TCP by 3.7 mm).
+pub const REGISTRATION_REACH_MM: f64 = 700.0;
+
 impl ErrorMagnitudes {
     /// The default magnitudes with the compliance scaled to `model`'s size: so that the
     /// largest holding torque over random poses deflects its joint by at most
     /// [`TRUE_DEFLECTION_DEG`] (a KR210's torques are a hundred times a KR6's, and 0.03
     /// deg/N·m would turn its shoulder by degrees). A model without mass or payload keeps
     /// the default.
+    ///
+    /// The base rotation is scaled the other way, down by the reach beyond the KR6's
+    /// ([`REGISTRATION_REACH_MM`]): it stands for how well the cell file registers the
+    /// robot against the artifact, which is set up to millimetres (by jogging to the
+    /// balls) on any robot, not to a fraction of a degree — 0.3° would put a KR210's
+    /// artifact 8 mm off, beyond the probe's capture at the first pose.
     pub fn for_robot(model: &RobotModel) -> ErrorMagnitudes {
         let chain = Chain::new(model);
         let mut ws = Workspace::new();
@@ -93,6 +103,8 @@ impl ErrorMagnitudes {
         if tau_max > 1e-6 {
             m.compliance_deg_per_nm = TRUE_DEFLECTION_DEG / tau_max;
         }
+        let reach = crate::cell_layout::horizontal_reach(model);
+        m.base_deg *= (REGISTRATION_REACH_MM / reach).min(1.0);
         m
     }
 }
