@@ -12,7 +12,14 @@
 //!   alike);
 //! - on a ball not yet visited: from a rigid fit of every recorded `(predicted, c)` pair
 //!   once they span three balls not in a line (a base error is a rigid motion), else the
-//!   mean `e` over all poses, else none.
+//!   mean `e` over all poses, else none;
+//! - at any pose, once enough poses are recorded ([`ApproachCorrection::record_at`]: three
+//!   equations a pose, at least two for each identified parameter): from a linearised fit
+//!   of the model's identifiable parameters to every recorded `e`, `e ≈ J(q) x` (columns
+//!   at unit RMS, a small ridge), evaluated at the new pose. Why: on a large arm the error
+//!   at one ball changes by several mm with the arm's configuration (a KR210 with a probe
+//!   on an extension: the error at one ball spanned 7 mm, and the per-ball mean missed by
+//!   up to 4 mm, past the indicator tip's capture).
 //!
 //! Nothing here touches what is recorded: the rows keep the joints the controller
 //! reports and the readings the indicators give; only where the arm is sent changes.
@@ -25,6 +32,7 @@ use crate::chain::{Chain, Joints, Workspace};
 use crate::error::{CoreError, Result};
 use crate::frame::Frame;
 use crate::jacobian::JacobianWorkspace;
+use crate::params::ParamId;
 
 /// Default largest correction, mm: beyond it the nominal model is not the robot's (a
 /// wrong model file, a moved base), and the campaign stops rather than chase it.
@@ -39,7 +47,49 @@ pub struct ApproachCorrection {
     pairs: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// The rigid fit true ← predicted, when the pairs allow one.
     fit: Option<Frame>,
+    /// Per pose recorded with [`ApproachCorrection::record_at`]: its Jacobian rows (3 × m,
+    /// row-major) and its `e`.
+    rows: Vec<(Vec<f64>, Vector3<f64>)>,
+    /// The linearised model fit: x per parameter (unscaled), when the rows allow one.
+    model_fit: Option<Vec<f64>>,
 }
+
+/// Where a pose is (or was) measured, for the linearised model fit: the nominal chain,
+/// the parameters the fit moves (the model's identifiable ones), the joints (rad) and the
+/// point in the TCP frame (mm).
+#[derive(Debug, Clone, Copy)]
+pub struct PoseAt<'a> {
+    /// The nominal chain.
+    pub chain: &'a Chain,
+    /// The parameters the fit moves.
+    pub params: &'a [ParamId],
+    /// Joints, rad.
+    pub q: Joints,
+    /// The measured point in the TCP frame, mm.
+    pub r: Vector3<f64>,
+}
+
+impl PoseAt<'_> {
+    /// The 3 × m Jacobian rows (row-major) of the point at this pose.
+    fn jacobian(&self, jw: &mut JacobianWorkspace) -> Vec<f64> {
+        let m = self.params.len();
+        let mut cols = vec![[0.0; 3]; m];
+        self.chain
+            .point_jacobian(&self.q, &self.r, self.params, jw, &mut cols);
+        let mut out = vec![0.0; 3 * m];
+        for (k, c) in cols.iter().enumerate() {
+            for i in 0..3 {
+                out[i * m + k] = c[i];
+            }
+        }
+        out
+    }
+}
+
+/// Ridge of the linearised model fit, relative to the mean diagonal of its normal
+/// equations at unit-RMS columns: keeps directions the poses so far do not determine near
+/// zero instead of guessing them.
+const MODEL_FIT_RIDGE: f64 = 1e-4;
 
 impl ApproachCorrection {
     /// No poses yet.
@@ -65,6 +115,92 @@ impl ApproachCorrection {
         e.1 += 1;
         self.pairs.push((predicted, centre));
         self.fit = self.rigid_fit();
+    }
+
+    /// [`ApproachCorrection::record`] of a pose measured `at` (joints and point): also a
+    /// row block of the linearised model fit, refitted.
+    pub fn record_at(
+        &mut self,
+        ball: u32,
+        predicted: Vector3<f64>,
+        centre: Vector3<f64>,
+        at: &PoseAt,
+        jw: &mut JacobianWorkspace,
+    ) {
+        self.record(ball, predicted, centre);
+        let j = at.jacobian(jw);
+        if j.iter().all(|v| v.is_finite()) && (predicted - centre).iter().all(|v| v.is_finite()) {
+            self.rows.push((j, predicted - centre));
+        }
+        self.model_fit = self.fit_model(at.params.len());
+    }
+
+    /// The estimated error at pose `at` on ball `ball` (centre `centre`), mm: the
+    /// linearised model fit's where there is one, else [`ApproachCorrection::offset`].
+    pub fn offset_at(
+        &self,
+        ball: u32,
+        centre: &Vector3<f64>,
+        at: &PoseAt,
+        jw: &mut JacobianWorkspace,
+    ) -> Vector3<f64> {
+        let Some(x) = self
+            .model_fit
+            .as_ref()
+            .filter(|x| x.len() == at.params.len())
+        else {
+            return self.offset(ball, centre);
+        };
+        let (j, m) = (at.jacobian(jw), x.len());
+        Vector3::from_fn(|i, _| (0..m).map(|k| j[i * m + k] * x[k]).sum())
+    }
+
+    /// The ridge least-squares fit of `e ≈ J x` over the rows, columns at unit RMS; None
+    /// with fewer than two equations a parameter or where the solve fails.
+    fn fit_model(&self, m: usize) -> Option<Vec<f64>> {
+        if m == 0 || 3 * self.rows.len() < 2 * m || self.rows.iter().any(|(j, _)| j.len() != 3 * m)
+        {
+            return None;
+        }
+        let rows = 3 * self.rows.len();
+        let scale: Vec<f64> = (0..m)
+            .map(|k| {
+                let ss: f64 = self
+                    .rows
+                    .iter()
+                    .map(|(j, _)| (0..3).map(|i| j[i * m + k].powi(2)).sum::<f64>())
+                    .sum();
+                (ss / rows as f64).sqrt()
+            })
+            .collect();
+        let mut n = nalgebra::DMatrix::<f64>::zeros(m, m);
+        let mut b = nalgebra::DVector::<f64>::zeros(m);
+        for (j, e) in &self.rows {
+            for i in 0..3 {
+                let row = &j[i * m..(i + 1) * m];
+                for a in 0..m {
+                    if scale[a] == 0.0 {
+                        continue;
+                    }
+                    let ja = row[a] / scale[a];
+                    b[a] += ja * e[i];
+                    for c in 0..m {
+                        if scale[c] > 0.0 {
+                            n[(a, c)] += ja * row[c] / scale[c];
+                        }
+                    }
+                }
+            }
+        }
+        let ridge = MODEL_FIT_RIDGE * n.trace() / m as f64;
+        for a in 0..m {
+            n[(a, a)] += if scale[a] > 0.0 { ridge } else { 1.0 };
+        }
+        let x = n.cholesky()?.solve(&b);
+        let x: Vec<f64> = (0..m)
+            .map(|k| if scale[k] > 0.0 { x[k] / scale[k] } else { 0.0 })
+            .collect();
+        x.iter().all(|v| v.is_finite()).then_some(x)
     }
 
     fn rigid_fit(&self) -> Option<Frame> {
@@ -198,6 +334,59 @@ mod tests {
         let got = est.offset(4, &new);
         assert!((got - want).norm() < 0.1, "{got} vs {want}");
         assert!((to_true(from_true(new)) - new).norm() < 1e-9);
+    }
+
+    /// On a true robot with random errors on every identifiable parameter, the error at a
+    /// new pose is predicted by the linearised model fit once enough poses are recorded —
+    /// to a small part of what the per-ball mean misses by, and before that the two agree.
+    /// The truth is the true robot's forward kinematics (the probe really is on the ball
+    /// at the recorded joints).
+    #[test]
+    fn the_model_fit_predicts_the_error_at_a_new_pose() {
+        let nominal = kr6();
+        let params = nominal.identified_parameters();
+        let truth = crate::sim::true_robot(
+            &nominal,
+            &params,
+            &crate::sim::ErrorMagnitudes::default(),
+            3,
+        )
+        .unwrap();
+        let (chain, true_chain) = (Chain::new(&nominal), Chain::new(&truth));
+        let (mut ws, mut jw) = (Workspace::new(), JacobianWorkspace::new());
+        let poses = crate::identifiable::random_poses(&nominal, 60, 7);
+        let mut est = ApproachCorrection::new();
+        let at = |q: Joints| PoseAt {
+            chain: &chain,
+            params: &params,
+            q,
+            r: Vector3::zeros(),
+        };
+        let error = |q: &Joints, ws: &mut Workspace| chain.fk(q, ws).p - true_chain.fk(q, ws).p;
+        let (new, old) = (poses[59], &poses[..40]);
+        let want = error(&new, &mut ws);
+        let centre = true_chain.fk(&new, &mut ws).p;
+        for (k, q) in old.iter().enumerate() {
+            let centre_k = true_chain.fk(q, &mut ws).p;
+            let predicted = chain.fk(q, &mut ws).p;
+            est.record_at(1, predicted, centre_k, &at(*q), &mut jw);
+            let (fit, mean) = (
+                est.offset_at(1, &centre, &at(new), &mut jw),
+                est.offset(1, &centre),
+            );
+            if 3 * (k + 1) < 2 * params.len() {
+                assert_eq!(fit, mean, "too few poses for the fit: the mean");
+            }
+        }
+        let fit = est.offset_at(1, &centre, &at(new), &mut jw);
+        let mean = est.offset(1, &centre);
+        assert!(
+            (fit - want).norm() < 0.1 * (mean - want).norm() && (fit - want).norm() < 0.05,
+            "fit misses by {:.3} mm, the mean by {:.3} mm (error {:.3} mm)",
+            (fit - want).norm(),
+            (mean - want).norm(),
+            want.norm()
+        );
     }
 
     #[test]

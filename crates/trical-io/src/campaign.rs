@@ -22,7 +22,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use thiserror::Error;
-use trical_core::approach::{ApproachCorrection, shifted_joints};
+use trical_core::approach::{ApproachCorrection, PoseAt, shifted_joints};
 use trical_core::jacobian::JacobianWorkspace;
 use trical_core::{Artifact, Chain, RobotModel, Workspace};
 
@@ -726,6 +726,8 @@ struct Session<'a> {
 /// The approach correction of a session (`CampaignSettings::correct_approach_mm`).
 struct Aim {
     estimate: ApproachCorrection,
+    /// The parameters its linearised model fit moves: the model's identifiable ones.
+    params: Vec<trical_core::ParamId>,
     ws: Workspace,
     jw: JacobianWorkspace,
 }
@@ -745,7 +747,17 @@ impl Session<'_> {
         ) else {
             return Ok(planned);
         };
-        let offset = self.aim.estimate.offset(pose.ball, &centre);
+        // The error at the probe pose (the point at the TCP, where centring puts it).
+        let at = PoseAt {
+            chain: &self.readback.chain,
+            params: &self.aim.params,
+            q: pose.probe_deg.map(f64::to_radians),
+            r: nalgebra::Vector3::zeros(),
+        };
+        let offset = self
+            .aim
+            .estimate
+            .offset_at(pose.ball, &centre, &at, &mut self.aim.jw);
         if offset.norm() < 0.05 {
             return Ok(planned);
         }
@@ -795,9 +807,18 @@ impl Session<'_> {
         }
         if let Ok(centre) = self.artifact.centre(ball) {
             let q = q_deg.map(f64::to_radians);
+            let r = nalgebra::Vector3::from(*r);
             let tcp = self.readback.chain.fk(&q, &mut self.aim.ws);
-            let predicted = tcp.transform_point(&nalgebra::Vector3::from(*r));
-            self.aim.estimate.record(ball, predicted, centre);
+            let predicted = tcp.transform_point(&r);
+            let at = PoseAt {
+                chain: &self.readback.chain,
+                params: &self.aim.params,
+                q,
+                r,
+            };
+            self.aim
+                .estimate
+                .record_at(ball, predicted, centre, &at, &mut self.aim.jw);
         }
     }
 }
@@ -1213,6 +1234,7 @@ pub async fn run<R: RobotLink, P: Probe>(
         model: inputs.model,
         aim: Aim {
             estimate: ApproachCorrection::new(),
+            params: inputs.model.identified_parameters(),
             ws: Workspace::new(),
             jw: JacobianWorkspace::new(),
         },
