@@ -214,8 +214,8 @@ fn the_thesis_kr6_from_its_urdf_gets_the_thesis_artifact_and_calibrates() {
     assert!(r.iter().all(|x| x.1 > 20.0), "improvement {r:?}");
 }
 
-// The bar: within 1.5× the floor. Measured over seeds 1–8: UR5e 1.32, LR Mate
-// 200iD 1.34 on average, single seeds 1.05–1.62 (BENCHMARKS.md, "Any robot"); here the
+// The bar: within 1.5× the floor. Measured over seeds 1–8: UR5e 1.36, LR Mate
+// 200iD 1.35 on average, single seeds 1.08–1.63 (BENCHMARKS.md, "Any robot"); here the
 // mean of seeds 1–3.
 #[test]
 fn a_ur_calibrates_to_within_one_and_a_half_times_the_floor() {
@@ -273,6 +273,41 @@ fn every_library_model_runs_the_whole_simulated_calibration() {
         let improvement = f("nominal") / f("calibrated");
         assert!(improvement > 5.0, "{m}: nominal / calibrated {improvement}");
     }
+    // The thesis' nominal KR6 carries the probe as its tool: not a flange to mount one on.
+    let dir = tempfile::tempdir().unwrap();
+    let (code, _, err) = trical(&[
+        "demo",
+        "--short",
+        "--robot",
+        "data/robots/kr6-r700-sixx.toml",
+        "--out",
+        s(dir.path()),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("tool frame is 124 mm from frame 6"), "{err}");
+}
+
+/// The ABB: the IRB 6640 with the artifact at two more placements (turned ±60°
+/// about axis 1, 7 poses per ball of each: 84), within 1.5× the floor. Measured over seeds
+/// 1–8: 1.16 on average, no seed above 1.28; at one placement 1.54, at the bar
+/// (BENCHMARKS.md, "Any robot"). Here the mean of seeds 1–3.
+#[test]
+fn an_abb_with_two_more_placements_calibrates_to_within_one_and_a_half_times_the_floor() {
+    let r: Vec<_> = [1u64, 2, 3]
+        .iter()
+        .map(|&k| {
+            demo_ratio(
+                "data/robots/abb-irb6640.toml",
+                k,
+                &["--placements", "2", "--per-ball", "7"],
+            )
+        })
+        .collect();
+    assert!(
+        mean(&r, 0) <= 1.5,
+        "IRB 6640 calibrated / floor, seeds 1-3: {r:?}"
+    );
+    assert!(r.iter().all(|x| x.1 > 10.0), "improvement {r:?}");
 }
 
 #[test]

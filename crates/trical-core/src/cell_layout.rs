@@ -72,6 +72,9 @@ pub const EXTENSION_KG_PER_M: f64 = 2.0;
 pub const EXTENSION_RADIUS_MM: f64 = 25.0;
 /// The longest extension a layout takes, mm.
 pub const MAX_EXTENSION_MM: f64 = 2000.0;
+/// A tool frame farther than this from frame 6 is not a flange, mm: the layout mounts
+/// the probe on the tool frame it is given (URDF `tool0`s are within a millimetre).
+pub const MAX_FLANGE_OFFSET_MM: f64 = 50.0;
 
 /// How to lay the cell out.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -200,6 +203,19 @@ pub fn propose_cell(
     robot.validate()?;
     artifact.validate()?;
     let flange = robot.tool.frame();
+    let offset = flange.p.norm();
+    if offset > MAX_FLANGE_OFFSET_MM {
+        return Err(CoreError::InvalidOption {
+            name: "robot model".into(),
+            reason: format!(
+                "{}: its tool frame is {offset:.0} mm from frame 6, a tool rather than the \
+                 flange (more than {MAX_FLANGE_OFFSET_MM} mm); a cell is proposed for the \
+                 flange, the probe mounted on it: give the model with the flange as its tool \
+                 (`trical model import` of the URDF writes tool0)",
+                robot.name
+            ),
+        });
+    }
     let reach_mm = horizontal_reach(robot);
     let extension_mm = o
         .extension_mm
