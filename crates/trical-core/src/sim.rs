@@ -169,6 +169,15 @@ impl Noise {
     };
 }
 
+impl Noise {
+    /// Refuse a standard deviation that is negative or not finite, naming it.
+    pub fn validate(&self) -> Result<()> {
+        check_magnitude("noise.joint_deg", self.joint_deg)?;
+        check_magnitude("noise.indicator_mm", self.indicator_mm)?;
+        check_magnitude("noise.tracker_mm", self.tracker_mm)
+    }
+}
+
 impl Default for Noise {
     fn default() -> Self {
         Self {
@@ -223,6 +232,22 @@ pub struct PoseSpread {
     pub margin_deg: f64,
 }
 
+impl PoseSpread {
+    /// Refuse a spread no pose can have: a negative or non-finite field, a cone wider than
+    /// a half-turn.
+    pub fn validate(&self) -> Result<()> {
+        check_magnitude("cone_deg", self.cone_deg)?;
+        if self.cone_deg > 180.0 {
+            return Err(CoreError::InvalidOption {
+                name: "cone_deg".into(),
+                reason: format!("{} is more than 180 degrees", self.cone_deg),
+            });
+        }
+        check_magnitude("max_offset_mm", self.max_offset_mm)?;
+        check_magnitude("margin_deg", self.margin_deg)
+    }
+}
+
 impl Default for PoseSpread {
     fn default() -> Self {
         Self {
@@ -272,6 +297,8 @@ pub fn ball_measurements(
     noise: &Noise,
     seed: u64,
 ) -> Result<Vec<BallMeasurement>> {
+    spread.validate()?;
+    noise.validate()?;
     let balls = artifact.placed_balls();
     check_count("per_ball", per_ball.checked_mul(balls.len()))?;
     let chain = Chain::new(truth);
@@ -344,6 +371,7 @@ pub fn tracker_points(
     seed: u64,
 ) -> Result<Vec<PointMeasurement>> {
     check_count("n", Some(n))?;
+    noise.validate()?;
     let chain = Chain::new(truth);
     check_magnitude("margin_deg", margin_deg)?;
     let margin = margin_deg.to_radians();
@@ -537,4 +565,91 @@ pub fn tracker_points_at(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod option_tests {
+    use super::*;
+
+    /// Spreads and noises no simulation can take are refused by name, whichever front end
+    /// gave them (the Python bindings pass them through).
+    #[test]
+    fn bad_spreads_and_noises_are_refused_by_name() {
+        let truth = crate::test_models::shipped("kr6-r700-sixx-thesis.toml");
+        let artifact =
+            Artifact::from_toml_str(include_str!("../../../data/artifacts/thesis-4ball.toml"))
+                .unwrap();
+        let spread = PoseSpread::default();
+        let bad_spreads = [
+            (
+                "cone_deg",
+                PoseSpread {
+                    cone_deg: 200.0,
+                    ..spread
+                },
+            ),
+            (
+                "cone_deg",
+                PoseSpread {
+                    cone_deg: -1.0,
+                    ..spread
+                },
+            ),
+            (
+                "max_offset_mm",
+                PoseSpread {
+                    max_offset_mm: f64::NAN,
+                    ..spread
+                },
+            ),
+            (
+                "margin_deg",
+                PoseSpread {
+                    margin_deg: -2.0,
+                    ..spread
+                },
+            ),
+        ];
+        for (name, s) in bad_spreads {
+            let e = ball_measurements(&truth, &artifact, 2, &s, &Noise::default(), 1)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(name), "{e}");
+        }
+        let noise = Noise::default();
+        let bad_noises = [
+            (
+                "noise.joint_deg",
+                Noise {
+                    joint_deg: -1e-3,
+                    ..noise
+                },
+            ),
+            (
+                "noise.indicator_mm",
+                Noise {
+                    indicator_mm: f64::INFINITY,
+                    ..noise
+                },
+            ),
+            (
+                "noise.tracker_mm",
+                Noise {
+                    tracker_mm: f64::NAN,
+                    ..noise
+                },
+            ),
+        ];
+        for (name, n) in bad_noises {
+            let e = tracker_points(&truth, 3, 5.0, &n, 1)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(name), "{e}");
+            let e = ball_measurements(&truth, &artifact, 2, &spread, &n, 1)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(name), "{e}");
+        }
+        assert!(ball_measurements(&truth, &artifact, 2, &spread, &noise, 1).is_ok());
+    }
 }

@@ -290,12 +290,14 @@ impl Writer {
             }
             Msg::Robot(time, q) => {
                 if let Some(s) = &mut self.scene {
+                    // One forward kinematics for both topics.
+                    let world = s.world_frames(&q);
                     self.channels
                         .tf
-                        .log_with_time(&s.transforms(&q, time), time);
+                        .log_with_time(&s.transforms(&world, time), time);
                     self.channels
                         .scene
-                        .log_with_time(&s.skeleton(&q, time), time);
+                        .log_with_time(&s.skeleton(&world, time), time);
                 }
             }
             Msg::Target(time, ball, label) => {

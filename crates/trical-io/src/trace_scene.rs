@@ -111,9 +111,9 @@ impl SceneSource {
         out
     }
 
-    /// The link frames at joints `q_deg`, each relative to its parent.
-    pub fn transforms(&mut self, q_deg: &[f64; 6], t_ns: u64) -> FrameTransforms {
-        let world = self.world_frames(q_deg);
+    /// The link frames `world` ([`SceneSource::world_frames`]), each relative to its
+    /// parent.
+    pub fn transforms(&self, world: &[Frame; 8], t_ns: u64) -> FrameTransforms {
         let mut parent = Frame::IDENTITY;
         let transforms = world
             .iter()
@@ -134,9 +134,8 @@ impl SceneSource {
         FrameTransforms { transforms }
     }
 
-    /// The arm's skeleton at joints `q_deg`: a line through the frame origins.
-    pub fn skeleton(&mut self, q_deg: &[f64; 6], t_ns: u64) -> SceneUpdate {
-        let world = self.world_frames(q_deg);
+    /// The arm's skeleton through the frames `world`: a line through their origins.
+    pub fn skeleton(&self, world: &[Frame; 8], t_ns: u64) -> SceneUpdate {
         let line = LinePrimitive {
             r#type: foxglove::messages::line_primitive::Type::LineStrip as i32,
             thickness: 6.0,
@@ -223,7 +222,8 @@ mod tests {
     fn the_frames_compose_to_the_tcp() {
         let mut s = source();
         let q = [10.0, -80.0, 95.0, 20.0, -30.0, 45.0];
-        let msg = s.transforms(&q, 0);
+        let world = s.world_frames(&q);
+        let msg = s.transforms(&world, 0);
         assert_eq!(msg.transforms.len(), 8);
         let mut world = nalgebra::Isometry3::identity();
         for t in &msg.transforms {

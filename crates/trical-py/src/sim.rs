@@ -12,17 +12,8 @@ use crate::identify::parameter_ids;
 use crate::measurements::{Measurements, Points};
 use crate::robot::Robot;
 
-fn non_negative(what: &str, v: f64) -> PyResult<f64> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{what}: {v} is not a finite number ≥ 0"
-        )))
-    }
-}
-
-/// Fill `fields` (name → slot) from a dict of floats; unknown keys are a ValueError.
+/// Fill `fields` (name → slot) from a dict of floats; unknown keys are a ValueError (the
+/// values are checked by core, with the options they belong to).
 fn fill_from_dict(
     what: &str,
     d: &Bound<'_, PyDict>,
@@ -42,7 +33,7 @@ fn fill_from_dict(
         let x: f64 = v.extract().map_err(|_| {
             PyTypeError::new_err(format!("{what}[{key:?}]: expected a float, got {v}"))
         })?;
-        **slot = non_negative(&format!("{what}[{key:?}]"), x)?;
+        **slot = x;
     }
     Ok(())
 }
@@ -102,7 +93,7 @@ pub fn simulate_true_robot(
             ],
         )?;
     }
-    let truth = sim::true_robot(model, &ids, &m, seed).map_err(core_err)?;
+    let truth = sim::true_robot(model, &ids, &m, seed).map_err(crate::errors::arg_err)?;
     truth.validate().map_err(core_err)?;
     Ok(Robot::from_model(truth))
 }
@@ -130,16 +121,10 @@ pub fn simulate_ball_measurements(
     noise_free: bool,
 ) -> PyResult<Measurements> {
     let noise = noise_of(noise, noise_free)?;
-    let cone_deg = non_negative("cone_deg", cone_deg)?;
-    if cone_deg > 180.0 {
-        return Err(PyValueError::new_err(format!(
-            "cone_deg: {cone_deg} is more than 180 degrees"
-        )));
-    }
     let spread = PoseSpread {
         cone_deg,
-        max_offset_mm: non_negative("max_offset_mm", max_offset_mm)?,
-        margin_deg: non_negative("margin_deg", margin_deg)?,
+        max_offset_mm,
+        margin_deg,
     };
     let (model, art) = (truth.get().model(), artifact.get().inner());
     py.detach(|| sim::ball_measurements(model, art, per_ball, &spread, &noise, seed))
@@ -164,7 +149,6 @@ pub fn simulate_tracker_points(
     noise_free: bool,
 ) -> PyResult<Points> {
     let noise = noise_of(noise, noise_free)?;
-    let margin_deg = non_negative("margin_deg", margin_deg)?;
     let model = truth.get().model();
     let pts = py
         .detach(|| sim::tracker_points(model, n, margin_deg, &noise, seed))
