@@ -31,6 +31,7 @@ use nalgebra::Vector3;
 use crate::chain::{Chain, Joints, Workspace};
 use crate::error::{CoreError, Result};
 use crate::frame::Frame;
+use crate::identify::Normal;
 use crate::jacobian::JacobianWorkspace;
 use crate::params::ParamId;
 
@@ -47,9 +48,9 @@ pub struct ApproachCorrection {
     pairs: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// The rigid fit true ← predicted, when the pairs allow one.
     fit: Option<Frame>,
-    /// Per pose recorded with [`ApproachCorrection::record_at`]: its Jacobian rows (3 × m,
-    /// row-major) and its `e`.
-    rows: Vec<(Vec<f64>, Vector3<f64>)>,
+    /// Per pose recorded with [`ApproachCorrection::record_at`]: its Jacobian columns and
+    /// its `e`.
+    rows: Vec<(Vec<[f64; 3]>, Vector3<f64>)>,
     /// The linearised model fit: x per parameter (unscaled), when the rows allow one.
     model_fit: Option<Vec<f64>>,
 }
@@ -70,19 +71,12 @@ pub struct PoseAt<'a> {
 }
 
 impl PoseAt<'_> {
-    /// The 3 × m Jacobian rows (row-major) of the point at this pose.
-    fn jacobian(&self, jw: &mut JacobianWorkspace) -> Vec<f64> {
-        let m = self.params.len();
-        let mut cols = vec![[0.0; 3]; m];
+    /// The Jacobian columns of the point at this pose, one per parameter.
+    fn jacobian(&self, jw: &mut JacobianWorkspace) -> Vec<[f64; 3]> {
+        let mut cols = vec![[0.0; 3]; self.params.len()];
         self.chain
             .point_jacobian(&self.q, &self.r, self.params, jw, &mut cols);
-        let mut out = vec![0.0; 3 * m];
-        for (k, c) in cols.iter().enumerate() {
-            for i in 0..3 {
-                out[i * m + k] = c[i];
-            }
-        }
-        out
+        cols
     }
 }
 
@@ -128,9 +122,9 @@ impl ApproachCorrection {
         jw: &mut JacobianWorkspace,
     ) {
         self.record(ball, predicted, centre);
-        let j = at.jacobian(jw);
-        if j.iter().all(|v| v.is_finite()) && (predicted - centre).iter().all(|v| v.is_finite()) {
-            self.rows.push((j, predicted - centre));
+        let (j, e) = (at.jacobian(jw), predicted - centre);
+        if j.iter().flatten().chain(e.iter()).all(|v| v.is_finite()) {
+            self.rows.push((j, e));
         }
         self.model_fit = self.fit_model(at.params.len());
     }
@@ -151,55 +145,43 @@ impl ApproachCorrection {
         else {
             return self.offset(ball, centre);
         };
-        let (j, m) = (at.jacobian(jw), x.len());
-        Vector3::from_fn(|i, _| (0..m).map(|k| j[i * m + k] * x[k]).sum())
+        let j = at.jacobian(jw);
+        Vector3::from_fn(|i, _| j.iter().zip(x).map(|(c, x)| c[i] * x).sum())
     }
 
-    /// The ridge least-squares fit of `e ≈ J x` over the rows, columns at unit RMS; None
-    /// with fewer than two equations a parameter or where the solve fails.
+    /// The ridge least-squares fit of `e ≈ J x` over the rows, columns at unit RMS (the
+    /// identification's normal equations, [`crate::identify::Normal`], damped by the
+    /// ridge); None with fewer than two equations a parameter or where the solve fails.
     fn fit_model(&self, m: usize) -> Option<Vec<f64>> {
-        if m == 0 || 3 * self.rows.len() < 2 * m || self.rows.iter().any(|(j, _)| j.len() != 3 * m)
-        {
+        if m == 0 || 3 * self.rows.len() < 2 * m || self.rows.iter().any(|(j, _)| j.len() != m) {
             return None;
         }
+        // Column-major 3n × m, as the normal equations take it.
         let rows = 3 * self.rows.len();
-        let scale: Vec<f64> = (0..m)
-            .map(|k| {
-                let ss: f64 = self
-                    .rows
-                    .iter()
-                    .map(|(j, _)| (0..3).map(|i| j[i * m + k].powi(2)).sum::<f64>())
-                    .sum();
-                (ss / rows as f64).sqrt()
+        let mut jm = vec![0.0; rows * m];
+        let mut e = vec![0.0; rows];
+        for (p, (cols, ep)) in self.rows.iter().enumerate() {
+            for (k, c) in cols.iter().enumerate() {
+                jm[k * rows + 3 * p..k * rows + 3 * p + 3].copy_from_slice(c);
+            }
+            e[3 * p..3 * p + 3].copy_from_slice(ep.as_slice());
+        }
+        // A column no pose moves keeps scale 1 (its x stays 0: only the ridge sees it).
+        let scale: Vec<f64> = jm
+            .chunks_exact(rows)
+            .map(|c| {
+                let rms = (c.iter().map(|v| v * v).sum::<f64>() / rows as f64).sqrt();
+                if rms > 0.0 { rms } else { 1.0 }
             })
             .collect();
-        let mut n = nalgebra::DMatrix::<f64>::zeros(m, m);
-        let mut b = nalgebra::DVector::<f64>::zeros(m);
-        for (j, e) in &self.rows {
-            for i in 0..3 {
-                let row = &j[i * m..(i + 1) * m];
-                for a in 0..m {
-                    if scale[a] == 0.0 {
-                        continue;
-                    }
-                    let ja = row[a] / scale[a];
-                    b[a] += ja * e[i];
-                    for c in 0..m {
-                        if scale[c] > 0.0 {
-                            n[(a, c)] += ja * row[c] / scale[c];
-                        }
-                    }
-                }
-            }
+        let mut normal = Normal::new(m);
+        normal.accumulate(&jm, &e, rows, &scale);
+        let trace: f64 = (0..m).map(|a| normal.gram()[a * m + a]).sum();
+        let mut x = vec![0.0; m];
+        if !normal.solve(MODEL_FIT_RIDGE * trace / m as f64, &mut x) {
+            return None;
         }
-        let ridge = MODEL_FIT_RIDGE * n.trace() / m as f64;
-        for a in 0..m {
-            n[(a, a)] += if scale[a] > 0.0 { ridge } else { 1.0 };
-        }
-        let x = n.cholesky()?.solve(&b);
-        let x: Vec<f64> = (0..m)
-            .map(|k| if scale[k] > 0.0 { x[k] / scale[k] } else { 0.0 })
-            .collect();
+        x.iter_mut().zip(&scale).for_each(|(x, s)| *x /= s);
         x.iter().all(|v| v.is_finite()).then_some(x)
     }
 

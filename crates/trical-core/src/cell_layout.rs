@@ -265,28 +265,15 @@ pub fn propose_cell(
         &IdentifiableOptions::default(),
     )?;
     let model = set.apply_to(&model);
-    let mut collision = collision_model(
+    let collision = collision_model(
         &model,
         &mounting,
-        &probe_frame,
+        (&probe_frame, extension_mm),
         artifact,
         table_z,
         reach_mm,
         o,
     );
-    if extension_mm > 0.0 {
-        let (a, b) = (
-            flange.transform_point(&Vector3::zeros()),
-            flange.transform_point(&Vector3::new(0.0, 0.0, extension_mm)),
-        );
-        collision.capsules.push(CapsuleSpec {
-            name: "extension".into(),
-            frame: 6,
-            from_mm: [a[0], a[1], a[2]],
-            to_mm: [b[0], b[1], b[2]],
-            radius_mm: EXTENSION_RADIUS_MM,
-        });
-    }
     collision.validate()?;
     Ok(CellLayout {
         model,
@@ -471,7 +458,7 @@ fn wrist_clear_fraction(chain: &Chain, i: usize, end: Vector3<f64>, lim: f64) ->
 fn collision_model(
     model: &RobotModel,
     mounting: &Frame,
-    probe_frame: &Frame,
+    (probe_frame, extension_mm): (&Frame, f64),
     artifact: &Artifact,
     table_z: f64,
     reach_mm: f64,
@@ -567,6 +554,16 @@ fn collision_model(
             probe_frame.transform_point(&Vector3::from(a)),
             probe_frame.transform_point(&Vector3::from(b)),
             r,
+        ));
+    }
+    if extension_mm > 0.0 {
+        // From the flange (the probe frame's z points back toward it) to the probe.
+        capsules.push(capsule(
+            "extension".into(),
+            6,
+            probe_frame.transform_point(&Vector3::new(0.0, 0.0, extension_mm)),
+            probe_frame.transform_point(&Vector3::zeros()),
+            EXTENSION_RADIUS_MM,
         ));
     }
     CollisionModel {

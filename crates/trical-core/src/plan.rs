@@ -12,8 +12,9 @@
 //! Rejections (counted per reason, `docs/formats.md`): `joint_limits` (no IK solution
 //! `limit_margin_deg` inside the limits), `singular` (|sin θ5| < sin `wrist_min_deg`, the
 //! elbow within `elbow_min_deg` of stretched or folded, or the wrist centre within
-//! `shoulder_min_mm` of axis 1; the last two at the approach pose too), `collision` (probe or approach pose hits the cell or the
-//! robot itself), `contact` (stem not clear of the probe), `unreachable` (no IK at all).
+//! `shoulder_min_mm` of axis 1; the last two at the approach pose too), `collision`
+//! (probe or approach pose hits the cell or the robot itself), `contact` (stem not clear
+//! of the probe), `unreachable` (no IK at all).
 
 use nalgebra::{Matrix3, Vector3};
 use rand::rngs::StdRng;

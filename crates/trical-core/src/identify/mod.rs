@@ -53,7 +53,10 @@ mod residuals;
 
 use nalgebra::Vector3;
 
-use normal::{DETERMINED_MARGIN, Limits, Normal};
+/// The scaled normal equations and their damped Cholesky solve, also the campaign's
+/// aiming fit's ([`crate::approach`]).
+pub(crate) use normal::Normal;
+use normal::{DETERMINED_MARGIN, Limits};
 use residuals::Residuals;
 
 pub use decomposition::EIGEN_MAX_CONDITION;

@@ -27,7 +27,7 @@ pub(super) const DETERMINED_MARGIN: f64 = 10.0;
 pub(super) const PIVOT_FLOOR: f64 = 1e-8;
 
 /// The scaled normal equations of one linearisation and the scratch of their solution.
-pub(super) struct Normal {
+pub(crate) struct Normal {
     m: usize,
     /// `D JᵀJ D`, row-major m × m (both triangles).
     n: Vec<f64>,
@@ -55,7 +55,7 @@ pub(super) struct Limits {
 
 impl Normal {
     /// Scratch for `m` parameters.
-    pub(super) fn new(m: usize) -> Normal {
+    pub(crate) fn new(m: usize) -> Normal {
         Normal {
             m,
             n: vec![0.0; m * m],
@@ -69,7 +69,7 @@ impl Normal {
 
     /// Form `N` and `g` from the column-major `rows × m` Jacobian `j`, residuals `e` and
     /// column scales `scale`.
-    pub(super) fn accumulate(&mut self, j: &[f64], e: &[f64], rows: usize, scale: &[f64]) {
+    pub(crate) fn accumulate(&mut self, j: &[f64], e: &[f64], rows: usize, scale: &[f64]) {
         gram_into(j, rows, self.m, Some(scale), &mut self.n);
         self.factored = None;
         for (a, g) in self.g.iter_mut().enumerate() {
@@ -78,13 +78,13 @@ impl Normal {
     }
 
     /// `N` as last accumulated (row-major m × m).
-    pub(super) fn gram(&self) -> &[f64] {
+    pub(crate) fn gram(&self) -> &[f64] {
         &self.n
     }
 
     /// Solve `(N + λI) x = g` into `x`; false (x unspecified) when a pivot falls below
     /// [`PIVOT_FLOOR`] of its diagonal entry or is not a positive number.
-    pub(super) fn solve(&mut self, lambda: f64, x: &mut [f64]) -> bool {
+    pub(crate) fn solve(&mut self, lambda: f64, x: &mut [f64]) -> bool {
         if !self.factor(lambda) {
             return false;
         }
