@@ -19,7 +19,8 @@ checks its own FK against `Robot.fk` (1e-9 mm) before timing, and checks at the 
 it reached trical's optimum.
 
 trical's time is the whole Python call `trical.identify(...)` (observations,
-Gauss–Newton, covariance, observability indices and the report), best of --repeat.
+Gauss–Newton, covariance, observability indices and the report), best of --repeat; the
+two sides' runs are interleaved in ten rounds, so that both see the same machine.
 
 Usage (in the venv of tests/python/requirements.txt with trical installed):
     .venv/bin/python scripts/bench_identify_numpy.py [--repeat 200] [--seed 3] [--n 80]
@@ -154,13 +155,23 @@ def gauss_newton(start: dict[str, float], q_deg: np.ndarray, xyz: np.ndarray) ->
     raise RuntimeError("numpy Gauss–Newton did not converge in 50 iterations")
 
 
-def best_of(f: Callable[[], Any], repeat: int) -> tuple[float, float, Any]:
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times)), out
+def interleaved(
+    fs: list[Callable[[], Any]], repeat: int, rounds: int = 10
+) -> list[tuple[float, float, Any]]:
+    """Best, median and last result of each of `fs`, run `repeat` times each in `rounds`
+    interleaved rounds: this VM's speed drifts over seconds, and running one side's runs
+    all before the other's let the drift decide the ratio (trical's 300 runs take a
+    tenth of a second, numpy's one second)."""
+    times: list[list[float]] = [[] for _ in fs]
+    out: list[Any] = [None for _ in fs]
+    per_round = max(1, repeat // rounds)
+    for _ in range(rounds):
+        for k, f in enumerate(fs):
+            for _ in range(per_round):
+                t0 = time.perf_counter()
+                out[k] = f()
+                times[k].append(time.perf_counter() - t0)
+    return [(min(t), float(np.median(t)), o) for t, o in zip(times, out)]
 
 
 def main() -> None:
@@ -181,11 +192,14 @@ def main() -> None:
     theirs = np.array([nominal.fk(q)[:3, 3] for q in q_deg])
     assert np.abs(mine - theirs).max() < 1e-9, np.abs(mine - theirs).max()
 
-    t_tri, med_tri, res = best_of(
-        lambda: trical.identify(nominal, points=pts, parameters=PARAMS), args.repeat
+    (t_tri, med_tri, res), (t_np, med_np, (got, iterations)) = interleaved(
+        [
+            lambda: trical.identify(nominal, points=pts, parameters=PARAMS),
+            lambda: gauss_newton(start, q_deg, xyz),
+        ],
+        args.repeat,
     )
     assert res.converged, res
-    t_np, med_np, (got, iterations) = best_of(lambda: gauss_newton(start, q_deg, xyz), args.repeat)
 
     ours = dict(zip(res.names, res.identified))
     units = trical.Robot.parameter_units()
@@ -196,7 +210,8 @@ def main() -> None:
         f"Identification, {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}, numpy {np.__version__}, trical "
         f"{trical.__version__}: {args.n} tracker points × {len(PARAMS)} parameters from the "
-        f"nominal model; best (median) of {args.repeat} runs each.\n"
+        f"nominal model; best (median) of {args.repeat} runs each, in ten interleaved "
+        f"rounds.\n"
     )
     print("| implementation | iterations | time (ms) | median (ms) | ratio to trical |")
     print("|---|---:|---:|---:|---:|")

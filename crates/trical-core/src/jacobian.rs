@@ -20,6 +20,11 @@ use crate::chain::{Chain, Joints, Workspace};
 use crate::frame::Frame;
 use crate::params::{ParamId, ParamKind};
 
+mod columns;
+
+pub use columns::{BatchPoses, RigidColumns};
+use columns::{Column, Framed};
+
 /// Scratch space of the Jacobian (a FK workspace plus the undeflected frames).
 #[derive(Debug, Clone, Copy)]
 pub struct JacobianWorkspace {
@@ -83,100 +88,6 @@ impl Motion {
     }
 }
 
-/// The motion of parameter `p` in a chain whose frames (world) are `f`, and the first
-/// link it moves (1..=6; 1 for the base: every link; 7 for the tool: none).
-fn motion_of(chain: &Chain, f: &[Frame; 7], tool_world: &Frame, p: ParamId) -> (Motion, usize) {
-    let col = |fr: &Frame, k: usize| fr.r.column(k).into_owned();
-    match p.kind() {
-        ParamKind::Alpha(j) => (
-            Motion::Rot {
-                w: col(&f[j], 0),
-                o: f[j].p,
-            },
-            j + 1,
-        ),
-        ParamKind::A(j) => (Motion::Trans { v: col(&f[j], 0) }, j + 1),
-        ParamKind::Beta(j) => {
-            let (s, c) = chain.links[j].alpha.sin_cos();
-            let w = f[j].r * Vector3::new(0.0, c, s);
-            let o = f[j].p + col(&f[j], 0) * chain.links[j].a;
-            (Motion::Rot { w, o }, j + 1)
-        }
-        ParamKind::Theta(j) | ParamKind::C(j) | ParamKind::Harmonic(j, _) => (
-            Motion::Rot {
-                w: col(&f[j + 1], 2),
-                o: f[j + 1].p,
-            },
-            j + 1,
-        ),
-        ParamKind::D(j) => (
-            Motion::Trans {
-                v: col(&f[j + 1], 2),
-            },
-            j + 1,
-        ),
-        ParamKind::Base(k) => {
-            let b = &f[0];
-            let m = match k {
-                0..=2 => {
-                    let mut v = Vector3::zeros();
-                    v[k] = 1.0;
-                    Motion::Trans { v }
-                }
-                3 => Motion::Rot {
-                    w: Vector3::z(),
-                    o: b.p,
-                },
-                4 => {
-                    let (s, c) = chain.base_zyx[0].sin_cos();
-                    Motion::Rot {
-                        w: Vector3::new(-s, c, 0.0),
-                        o: b.p,
-                    }
-                }
-                _ => Motion::Rot {
-                    w: col(b, 0),
-                    o: b.p,
-                },
-            };
-            (m, 1)
-        }
-        ParamKind::Tool(k) => {
-            let f6 = &f[6];
-            let m = match k {
-                0..=2 => Motion::Trans { v: col(f6, k) },
-                3 => Motion::Rot {
-                    w: col(f6, 2),
-                    o: tool_world.p,
-                },
-                4 => {
-                    let (s, c) = chain.tool_zyx[0].sin_cos();
-                    Motion::Rot {
-                        w: f6.r * Vector3::new(-s, c, 0.0),
-                        o: tool_world.p,
-                    }
-                }
-                _ => Motion::Rot {
-                    w: col(tool_world, 0),
-                    o: tool_world.p,
-                },
-            };
-            (m, 7)
-        }
-    }
-}
-
-/// A column as written: a transmission coefficient moves joint j by its basis function
-/// of q_j, so its column is the joint's times that basis.
-#[inline]
-fn harmonic_scaled(col: Vector3<f64>, q: &Joints, param: ParamId) -> [f64; 3] {
-    let col = match param.kind() {
-        ParamKind::Harmonic(j, h) => col * crate::chain::Link::harmonic_basis(q[j], h),
-        _ => col,
-    };
-    [col[0], col[1], col[2]]
-}
-
 impl Chain {
     /// The predicted world point `T_world_tcp(q)·r` (mm) and its derivative with respect to
     /// each parameter of `params` (internal units), written to `out[k]`. Allocation-free.
@@ -218,16 +129,26 @@ impl Chain {
         });
         // The tool frame of the undeflected chain (only tool parameters read it, and they
         // do not move the links; any frame will do there).
-        let rigid_tool = tool_world;
+        let deflected = Framed {
+            frames: d,
+            tcp: &tool_world,
+        };
+        // The undeflected chain's tool frame is only read by tool parameters, which move
+        // no link: any tool frame will do there.
+        let undeflected = Framed {
+            frames: &jw.rigid,
+            tcp: &tool_world,
+        };
         for (k, &param) in params.iter().enumerate() {
+            let column = Column::of(self, param);
             let mut col = match param.kind() {
                 ParamKind::C(j) => dp_dtheta[j] * jw.fk.tau[j],
-                _ => motion_of(self, d, &tool_world, param).0.moves(&p),
+                _ => column.motion(&deflected).moves(&p),
             };
             if self.has_compliance && !matches!(param.kind(), ParamKind::C(_) | ParamKind::Tool(_))
             {
-                let (m, first) = motion_of(self, &jw.rigid, &rigid_tool, param);
-                let dtau = self.torque_derivative(jw, &m, first);
+                let m = column.motion(&undeflected);
+                let dtau = self.torque_derivative(jw, &m, column.first);
                 for j in 0..6 {
                     let c = self.links[j].compliance;
                     if c != 0.0 {
@@ -235,29 +156,7 @@ impl Chain {
                     }
                 }
             }
-            out[k] = harmonic_scaled(col, q, param);
-        }
-        p
-    }
-
-    /// [`Chain::point_jacobian`] of a chain without compliance, and parameters without
-    /// a compliance among them, from the chain's world frames F0..F6 `f` and its TCP
-    /// `tcp` at `q` (a batch's, [`crate::simd::frames`]): the same columns without the
-    /// forward kinematics.
-    pub fn point_jacobian_from_frames(
-        &self,
-        q: &Joints,
-        f: &[Frame; 7],
-        tcp: &Frame,
-        r: &Vector3<f64>,
-        params: &[ParamId],
-        out: &mut [[f64; 3]],
-    ) -> Vector3<f64> {
-        debug_assert!(!self.has_compliance);
-        let p = tcp.transform_point(r);
-        for (o, &param) in out.iter_mut().zip(params) {
-            debug_assert!(!matches!(param.kind(), ParamKind::C(_)));
-            *o = harmonic_scaled(motion_of(self, f, tcp, param).0.moves(&p), q, param);
+            out[k] = column.scaled(col, q);
         }
         p
     }
@@ -375,7 +274,7 @@ impl Chain {
 #[cfg(test)]
 mod frames_tests {
     use super::*;
-    use crate::simd::{self, FRAME_VALUES, FRAMES_WIDTH, Isa};
+    use crate::simd::{self, Isa};
     use crate::test_models::shipped as model;
 
     /// Every rigid parameter: geometry, β, base, tool and transmission-error terms.
@@ -388,8 +287,9 @@ mod frames_tests {
     #[test]
     fn the_jacobian_from_batch_frames_is_the_jacobian_of_the_chain() {
         // A rigid KR6 with a tool offset, β's and transmission errors, and the UR5e:
-        // the columns from each instruction set's frames against point_jacobian's own
-        // forward kinematics, to 1e-9 mm per unit.
+        // the columns from each instruction set's frames and Jacobian kernel (its
+        // lanes for two blocks of poses, the scalar path for the ninth) against
+        // point_jacobian's own forward kinematics, to 1e-9 mm per unit.
         let mut kr6 = model("kr6-r700-sixx.toml");
         kr6.tool.xyz_mm = [5.0, -3.0, 120.0];
         kr6.tool.zyx_deg = [10.0, -5.0, 3.0];
@@ -405,28 +305,39 @@ mod frames_tests {
             let qs: Vec<Joints> = (0..9)
                 .map(|k| std::array::from_fn(|i| 0.3 * (k as f64 - 4.0) + 0.2 * i as f64))
                 .collect();
+            let n = qs.len();
+            // A point and a weight of each pose's own.
+            let rs: Vec<Vector3<f64>> = (0..n).map(|k| r * (1.0 + 0.1 * k as f64)).collect();
+            let weights: Vec<f64> = (0..n).map(|k| 1.0 / (0.01 + 0.002 * k as f64)).collect();
             let mut jw = JacobianWorkspace::new();
-            let (mut want, mut got) = (vec![[0.0; 3]; params.len()], vec![[0.0; 3]; params.len()]);
+            let mut want = vec![[0.0; 3]; params.len()];
+            let columns = RigidColumns::new(&chain, &params).expect("rigid");
             for isa in Isa::available() {
-                let mut buf = vec![0.0; FRAMES_WIDTH * qs.len()];
+                let mut buf = vec![0.0; simd::frames_len(n)];
                 simd::frames(&chain, &qs, &mut buf, isa);
-                for (q, v) in qs.iter().zip(buf.chunks_exact(FRAMES_WIDTH)) {
-                    let f: [Frame; 7] =
-                        std::array::from_fn(|i| simd::frame_from(&v[i * FRAME_VALUES..]));
-                    let tcp = simd::frame_from(&v[7 * FRAME_VALUES..]);
-                    let p_want = chain.point_jacobian(q, &r, &params, &mut jw, &mut want);
-                    let p_got =
-                        chain.point_jacobian_from_frames(q, &f, &tcp, &r, &params, &mut got);
-                    assert!((p_want - p_got).norm() < 1e-9, "{}: point", isa.name());
-                    for (k, (a, b)) in got.iter().zip(&want).enumerate() {
-                        for c in 0..3 {
+                let mut points = vec![Vector3::zeros(); n];
+                let mut got = vec![0.0; 3 * n * params.len()];
+                let poses = BatchPoses {
+                    frames: &buf,
+                    qs: &qs,
+                    rs: &rs,
+                    weights: &weights,
+                    isa,
+                };
+                columns.jacobian_into(&poses, &mut points, &mut got);
+                for (k, q) in qs.iter().enumerate() {
+                    let p_want = chain.point_jacobian(q, &rs[k], &params, &mut jw, &mut want);
+                    assert!((p_want - points[k]).norm() < 1e-9, "{}: point", isa.name());
+                    for (c, col) in want.iter().enumerate() {
+                        for a in 0..3 {
+                            let g = got[c * 3 * n + 3 * k + a];
                             assert!(
-                                (a[c] - b[c]).abs() < 1e-9,
+                                (g - col[a] * weights[k]).abs() < 1e-9 * weights[k],
                                 "{} {}: {} vs {}",
                                 isa.name(),
-                                params[k].name(),
-                                a[c],
-                                b[c]
+                                params[c].name(),
+                                g,
+                                col[a] * weights[k]
                             );
                         }
                     }

@@ -1,7 +1,7 @@
 //! Eigenvalues of a small dense symmetric matrix, without eigenvectors: Householder
-//! reduction to tridiagonal form, then the implicit QL iteration with Wilkinson-type
-//! shifts (the classical `tred2`/`tqli` pair without the accumulation of the
-//! transformations; Golub & Van Loan §8.3).
+//! reduction to tridiagonal form (`tred2` without the accumulation of the
+//! transformations; Golub & Van Loan §8.3), then the root-free QL iteration of LAPACK's
+//! `dsterf` (Pal, Walker and Kahan).
 //!
 //! Why not nalgebra's `symmetric_eigenvalues`: on the identification's 25 × 25 Gram
 //! matrices it took ~30 µs (its generic Householder and Givens code), a tenth of a whole
@@ -16,7 +16,7 @@ pub(super) fn symmetric_eigenvalues(a: &mut [f64], m: usize) -> Option<Vec<f64>>
         return Some(Vec::new());
     }
     let (mut d, mut e) = tridiagonalize(a, m);
-    ql_implicit(&mut d, &mut e)?;
+    ql_root_free(&mut d, &mut e)?;
     d.iter().all(|x| x.is_finite()).then_some(d)
 }
 
@@ -75,82 +75,97 @@ fn tridiagonalize(a: &mut [f64], m: usize) -> (Vec<f64>, Vec<f64>) {
     (d, e)
 }
 
-/// The eigenvalues of the symmetric tridiagonal matrix (`d`, `e`) into `d`, by implicit
-/// QL steps with a shift from the leading 2 × 2 block; None without convergence.
-fn ql_implicit(d: &mut [f64], e: &mut [f64]) -> Option<()> {
+/// The eigenvalues of the symmetric tridiagonal matrix (`d`, `e`; `e` overwritten) into
+/// `d`, by the root-free QL iteration of Pal, Walker and Kahan as LAPACK's `dsterf` runs
+/// it: on the squared off-diagonal, so a step takes no square root and its chain of
+/// dependent operations is two divisions long (the classical implicit QL's square root
+/// and division were most of the eigenvalues' time). A shift from the leading 2 × 2
+/// block, a 2 × 2 block solved in closed form. None without convergence.
+fn ql_root_free(d: &mut [f64], e: &mut [f64]) -> Option<()> {
     let n = d.len();
-    for l in 0..n {
-        let mut iterations = 0;
-        loop {
-            // The first negligible subdiagonal entry at or after l splits the matrix.
-            let mut m = l;
-            while m + 1 < n {
-                let dd = d[m].abs() + d[m + 1].abs();
-                if e[m].abs() <= f64::EPSILON * dd {
-                    break;
-                }
-                m += 1;
-            }
-            if m == l {
-                break;
-            }
-            iterations += 1;
-            if iterations > 60 {
-                return None;
-            }
-            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            // √(x² + y²) rather than `hypot`: libm's guards against overflow cost a
-            // tenth of the identification, and Gram matrices of unit-RMS columns are
-            // nowhere near 1e150 (an overflow ends as a non-finite value: None).
-            let mut r = (g * g + 1.0).sqrt();
-            g = d[m] - d[l] + e[l] / (g + r.copysign(g));
-            let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
-            let mut underflow = false;
-            for i in (l..m).rev() {
-                let f = s * e[i];
-                let b = c * e[i];
-                r = (f * f + g * g).sqrt();
-                e[i + 1] = r;
-                if r == 0.0 {
-                    // The rotation underflowed: deflate and start this value again.
-                    d[i + 1] -= p;
-                    e[m] = 0.0;
-                    underflow = true;
-                    break;
-                }
-                s = f / r;
-                c = g / r;
-                g = d[i + 1] - p;
-                r = (d[i] - g) * s + 2.0 * c * b;
-                p = s * r;
-                d[i + 1] = g + p;
-                g = c * r - b;
-            }
-            if underflow {
-                continue;
-            }
-            d[l] -= p;
-            e[l] = g;
-            e[m] = 0.0;
+    for x in e.iter_mut() {
+        *x *= *x;
+    }
+    let eps2 = f64::EPSILON * f64::EPSILON;
+    let mut l = 0;
+    let mut iterations = 0;
+    while l < n {
+        // The first negligible off-diagonal at or after l splits the matrix there.
+        let mut m = l;
+        while m + 1 < n && e[m].abs() > eps2 * (d[m] * d[m + 1]).abs() {
+            m += 1;
         }
+        if m == l {
+            l += 1;
+            iterations = 0;
+            continue;
+        }
+        if m == l + 1 {
+            (d[l], d[l + 1]) = two_by_two(d[l], e[l].sqrt(), d[l + 1]);
+            e[l] = 0.0;
+            l += 2;
+            iterations = 0;
+            continue;
+        }
+        iterations += 1;
+        if iterations > 60 {
+            return None;
+        }
+        // The shift: the eigenvalue of the leading 2 × 2 block nearer d[l].
+        let rte = e[l].sqrt();
+        let mut sigma = (d[l + 1] - d[l]) / (2.0 * rte);
+        // √(x² + 1) rather than `hypot` (see the unit-RMS note below).
+        let r = (sigma * sigma + 1.0).sqrt();
+        sigma = d[l] - rte / (sigma + r.copysign(sigma));
+        let (mut c, mut s) = (1.0, 0.0);
+        let mut gamma = d[m] - sigma;
+        let mut p = gamma * gamma;
+        for i in (l..m).rev() {
+            // e[i] > 0 here (not negligible), so r > 0.
+            let bb = e[i];
+            let r = p + bb;
+            if i + 1 != m {
+                e[i + 1] = s * r;
+            }
+            let old_c = c;
+            c = p / r;
+            s = bb / r;
+            let old_gamma = gamma;
+            let alpha = d[i];
+            gamma = c * (alpha - sigma) - s * old_gamma;
+            d[i + 1] = old_gamma + (alpha - gamma);
+            p = if c != 0.0 {
+                gamma * gamma / c
+            } else {
+                old_c * bb
+            };
+        }
+        e[l] = s * p;
+        d[l] = sigma + gamma;
     }
     Some(())
+}
+
+/// The eigenvalues of `[[a, b], [b, c]]` (LAPACK's `dlae2`): the larger in magnitude
+/// from the sum, the other from the determinant, without cancellation. Gram matrices of
+/// unit-RMS columns are nowhere near overflow, so √(x² + y²) in place of `hypot` (an
+/// overflow ends as a non-finite value: None).
+fn two_by_two(a: f64, b: f64, c: f64) -> (f64, f64) {
+    let (sm, adf, ab) = (a + c, (a - c).abs(), (2.0 * b).abs());
+    let (acmx, acmn) = if a.abs() > c.abs() { (a, c) } else { (c, a) };
+    let rt = (adf * adf + ab * ab).sqrt();
+    if sm == 0.0 {
+        return (0.5 * rt, -0.5 * rt);
+    }
+    let rt1 = 0.5 * (sm + rt.copysign(sm));
+    (rt1, (acmx / rt1) * acmn - (b / rt1) * b)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A deterministic generator in [−0.5, 0.5).
-    fn rng(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        }
-    }
+    use super::super::test_rng as rng;
 
     /// Ours and nalgebra's (an independent implementation), both sorted.
     fn both(a: &[f64], m: usize) -> (Vec<f64>, Vec<f64>) {

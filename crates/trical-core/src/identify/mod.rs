@@ -48,6 +48,20 @@
 
 mod decomposition;
 mod eigenvalues;
+mod gram;
+
+/// A deterministic generator in [−0.5, 0.5) for the tests of the identification's
+/// kernels (an LCG: the same matrices on every machine, no dependency).
+#[cfg(test)]
+fn test_rng(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
 mod normal;
 mod residuals;
 
@@ -274,12 +288,22 @@ impl System {
     /// Rows `3k..3k + 3` from observation `k` (`o`), its predicted point `p` and the
     /// point's derivatives `cols` (one per parameter), weighted by 1/σ.
     fn set_block(&mut self, k: usize, o: &Observation, p: &Vector3<f64>, cols: &[[f64; 3]]) {
+        self.set_residual(k, o, p);
         let (rows, w) = (self.rows, 1.0 / o.sigma_mm);
+        for (c, col) in cols.iter().enumerate() {
+            let at = c * rows + 3 * k;
+            for (x, v) in self.j[at..at + 3].iter_mut().zip(col) {
+                *x = v * w;
+            }
+        }
+    }
+
+    /// Rows `3k..3k + 3` of the residual: observation `k` (`o`) against its predicted
+    /// point `p`, weighted by 1/σ.
+    fn set_residual(&mut self, k: usize, o: &Observation, p: &Vector3<f64>) {
+        let w = 1.0 / o.sigma_mm;
         for a in 0..3 {
             self.e[3 * k + a] = (o.target[a] - p[a]) * w;
-            for (c, col) in cols.iter().enumerate() {
-                self.j[c * rows + 3 * k + a] = col[a] * w;
-            }
         }
     }
 
@@ -512,7 +536,7 @@ impl<'a> Solver<'a> {
                 .map(|&p| start.param(p) * p.unit().to_internal())
                 .collect(),
             normal: Normal::new(m),
-            residuals: Residuals::new(obs, params),
+            residuals: Residuals::new(obs),
             fast: None,
             allow_fast: true,
         }
@@ -541,7 +565,7 @@ impl<'a> Solver<'a> {
         let (obs, params) = (self.obs, self.params);
         if self
             .residuals
-            .build_rigid(model, obs, params, &mut self.sys, &mut self.cols)
+            .build_rigid(model, obs, params, &mut self.sys)
         {
             return;
         }
@@ -845,6 +869,7 @@ impl<'a> Solver<'a> {
                 bias: 0.0,
             })
             .collect();
+        let rho = correlation_matrix(&cov, m);
         let norms: Vec<f64> = residuals.iter().map(|r| r.norm()).collect();
         let rms_mm = (norms.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
         let max_mm = norms.iter().copied().fold(0.0, f64::max);
@@ -862,8 +887,8 @@ impl<'a> Solver<'a> {
             observability: Observability::from_singular_values(&singular_values, n),
             singular_values,
             truncated: std::mem::take(&mut self.truncated),
-            correlations: correlations(&cov, self.params, self.opts.correlation_threshold),
-            correlation_matrix: correlation_matrix(&cov, m),
+            correlations: correlations(&rho, self.params, self.opts.correlation_threshold),
+            correlation_matrix: rho,
             cost_history: self.cost_history,
             prior_mm: self.opts.prior_mm.filter(|_| !self.mu.is_empty()),
         })
@@ -874,10 +899,12 @@ impl<'a> Solver<'a> {
 /// diagonal, 0 for a parameter without variance. The scaling of the parameters is
 /// diagonal, so the scaled covariance gives the physical correlations.
 fn correlation_matrix(cov: &[f64], m: usize) -> Vec<f64> {
+    // Each standard deviation once, not a square root a pair.
+    let sd: Vec<f64> = (0..m).map(|a| cov[a * m + a].sqrt()).collect();
     let mut rho = vec![0.0; m * m];
     for a in 0..m {
         for b in 0..m {
-            let d = (cov[a * m + a] * cov[b * m + b]).sqrt();
+            let d = sd[a] * sd[b];
             if d > 0.0 && d.is_finite() {
                 rho[a * m + b] = if a == b {
                     1.0
@@ -890,22 +917,20 @@ fn correlation_matrix(cov: &[f64], m: usize) -> Vec<f64> {
     rho
 }
 
-/// The pairs whose correlation exceeds `threshold` in magnitude: (a, b, ρ).
-fn correlations(cov: &[f64], params: &[ParamId], threshold: f64) -> Vec<(String, String, f64)> {
+/// The pairs whose correlation (`rho`, [`correlation_matrix`]) exceeds `threshold` in
+/// magnitude: (a, b, ρ).
+fn correlations(rho: &[f64], params: &[ParamId], threshold: f64) -> Vec<(String, String, f64)> {
     let m = params.len();
     let mut out = Vec::new();
     for a in 0..m {
         for b in a + 1..m {
-            let d = (cov[a * m + a] * cov[b * m + b]).sqrt();
-            if d > 0.0 {
-                let r = cov[a * m + b] / d;
-                if r.abs() > threshold {
-                    out.push((
-                        params[a].name().to_string(),
-                        params[b].name().to_string(),
-                        r,
-                    ));
-                }
+            let r = rho[a * m + b];
+            if r.abs() > threshold {
+                out.push((
+                    params[a].name().to_string(),
+                    params[b].name().to_string(),
+                    r,
+                ));
             }
         }
     }

@@ -40,6 +40,8 @@ pub(crate) struct Normal {
     /// `N⁻¹` (row-major), and the scratch of its inversion.
     inv: Vec<f64>,
     w: Vec<f64>,
+    /// A column of the factor as it is made.
+    col: Vec<f64>,
 }
 
 /// What [`Normal::determined`] holds the bounds to: the rank check's refusal bounds and
@@ -64,6 +66,7 @@ impl Normal {
             factored: None,
             inv: vec![0.0; m * m],
             w: vec![0.0; m * m],
+            col: vec![0.0; m],
         }
     }
 
@@ -72,8 +75,9 @@ impl Normal {
     pub(crate) fn accumulate(&mut self, j: &[f64], e: &[f64], rows: usize, scale: &[f64]) {
         gram_into(j, rows, self.m, Some(scale), &mut self.n);
         self.factored = None;
-        for (a, g) in self.g.iter_mut().enumerate() {
-            *g = dot(&j[a * rows..(a + 1) * rows], e) / scale[a];
+        super::gram::column_dots(j, rows, e, &mut self.g, crate::simd::Isa::detect());
+        for (g, s) in self.g.iter_mut().zip(scale) {
+            *g /= s;
         }
     }
 
@@ -135,56 +139,83 @@ impl Normal {
         &self.inv
     }
 
-    /// `N⁻¹ = L⁻ᵀ L⁻¹` from the factor of `N` into `self.inv`.
+    /// `N⁻¹ = L⁻ᵀ L⁻¹` from the factor of `N` into `self.inv`. Both products row by row,
+    /// as sums of contiguous rows the compiler vectorises (5.3 µs on 25 × 25, where dot
+    /// products down the columns took 8.9 µs).
     fn invert(&mut self) {
         let m = self.m;
         let l = &self.l;
-        // L⁻¹ (lower triangle, row-major) into the upper-left of `w`, column by column.
+        // W = L⁻¹ (lower triangle, row-major): row i of W L = e_i gives
+        // W[i][..i] = −(Σ_{k<i} L[i][k] W[k][..=k]) / L[i][i], W[i][i] = 1 / L[i][i].
         let w = &mut self.w;
-        w.fill(0.0);
-        for c in 0..m {
-            w[c * m + c] = 1.0 / l[c * m + c];
-            for i in c + 1..m {
-                let mut s = 0.0;
-                for k in c..i {
-                    s += l[i * m + k] * w[k * m + c];
+        for i in 0..m {
+            let (done, rest) = w.split_at_mut(i * m);
+            let row = &mut rest[..m];
+            row[..i].fill(0.0);
+            for k in 0..i {
+                let lik = l[i * m + k];
+                for (x, y) in row[..=k].iter_mut().zip(&done[k * m..k * m + k + 1]) {
+                    *x += lik * y;
                 }
-                w[i * m + c] = -s / l[i * m + i];
+            }
+            let d = 1.0 / l[i * m + i];
+            row[..i].iter_mut().for_each(|x| *x *= -d);
+            row[i] = d;
+        }
+        // N⁻¹ = Wᵀ W = Σ_k W[k]ᵀ W[k] (row k of W has entries 0..=k): the lower
+        // triangle, then mirrored.
+        let inv = &mut self.inv;
+        inv.fill(0.0);
+        for k in 0..m {
+            let row = &w[k * m..k * m + k + 1];
+            for (a, &wa) in row.iter().enumerate() {
+                for (x, y) in inv[a * m..a * m + a + 1].iter_mut().zip(row) {
+                    *x += wa * y;
+                }
             }
         }
         for a in 0..m {
-            for b in a..m {
-                let mut s = 0.0;
-                for k in b..m {
-                    s += w[k * m + a] * w[k * m + b];
-                }
-                self.inv[a * m + b] = s;
-                self.inv[b * m + a] = s;
+            for b in 0..a {
+                inv[b * m + a] = inv[a * m + b];
             }
         }
     }
 
     /// The Cholesky factor of `N + λI` into `self.l`; false when a pivot falls below
     /// [`PIVOT_FLOOR`] of its diagonal entry or is not a positive number.
+    ///
+    /// Right-looking: each column of L, then its outer product off the rows below, each
+    /// row's update a contiguous sum the compiler vectorises (1.6 µs on 25 × 25, where
+    /// a dot product an entry took 3.5 µs). A pivot is the diagonal entry left after the
+    /// columns before it, as in the dot-product form.
     fn factor(&mut self, lambda: f64) -> bool {
         if self.factored == Some(lambda) {
             return true;
         }
         self.factored = None;
         let m = self.m;
-        let (n, l) = (&self.n, &mut self.l);
+        let (n, l, col) = (&self.n, &mut self.l, &mut self.col);
         for i in 0..m {
-            for k in 0..=i {
-                let mut s = n[i * m + k] + if i == k { lambda } else { 0.0 };
-                s -= dot(&l[i * m..i * m + k], &l[k * m..k * m + k]);
-                if i == k {
-                    let diag = n[i * m + i] + lambda;
-                    if s.is_nan() || s <= PIVOT_FLOOR * diag {
-                        return false;
-                    }
-                    l[i * m + i] = s.sqrt();
-                } else {
-                    l[i * m + k] = s / l[k * m + k];
+            l[i * m..i * m + i + 1].copy_from_slice(&n[i * m..i * m + i + 1]);
+            l[i * m + i] += lambda;
+        }
+        for k in 0..m {
+            let pivot = l[k * m + k];
+            let diag = n[k * m + k] + lambda;
+            if pivot.is_nan() || pivot <= PIVOT_FLOOR * diag {
+                return false;
+            }
+            let d = pivot.sqrt();
+            l[k * m + k] = d;
+            for i in k + 1..m {
+                col[i] = l[i * m + k] / d;
+                l[i * m + k] = col[i];
+            }
+            for i in k + 1..m {
+                let c = col[i];
+                let row = &mut l[i * m + k + 1..i * m + i + 1];
+                for (x, y) in row.iter_mut().zip(&col[k + 1..=i]) {
+                    *x -= c * y;
                 }
             }
         }
@@ -195,29 +226,16 @@ impl Normal {
 
 /// The Gram matrix `D jᵀj D` (m × m, symmetric, so row- and column-major alike) of the
 /// column-major `rows × m` matrix `j`, `D = diag(1/scale)` (identity without `scale`):
-/// the lower triangle by faer's triangular product (its SIMD kernels, 2.5× the column
-/// dot products here), then scaled and mirrored.
+/// the lower triangle on this CPU's SIMD lanes ([`super::gram`]), then scaled and
+/// mirrored.
 pub(super) fn gram_into(j: &[f64], rows: usize, m: usize, scale: Option<&[f64]>, out: &mut [f64]) {
-    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
-    let jm = faer::MatRef::from_column_major_slice(j, rows, m);
-    let mut g = faer::MatMut::from_column_major_slice_mut(out, m, m);
-    matmul(
-        g.as_mut(),
-        BlockStructure::TriangularLower,
-        faer::Accum::Replace,
-        jm.transpose(),
-        BlockStructure::Rectangular,
-        jm,
-        BlockStructure::Rectangular,
-        1.0,
-        faer::Par::Seq,
-    );
+    super::gram::lower_gram(j, rows, m, out, crate::simd::Isa::detect());
     let s = |c: usize| scale.map_or(1.0, |s| s[c]);
-    for b in 0..m {
-        for a in b..m {
-            let v = g[(a, b)] / (s(a) * s(b));
-            g[(a, b)] = v;
-            g[(b, a)] = v;
+    for a in 0..m {
+        for b in 0..=a {
+            let v = out[a * m + b] / (s(a) * s(b));
+            out[a * m + b] = v;
+            out[b * m + a] = v;
         }
     }
 }
@@ -251,13 +269,7 @@ mod tests {
         // A random 60 × 7 system; nalgebra's SVD of the scaled matrix gives the reference
         // damped step V diag(s/(s²+λ)) Uᵀe.
         let (rows, m) = (60, 7);
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = super::super::test_rng(12345);
         let j: Vec<f64> = (0..rows * m).map(|_| next()).collect();
         let e: Vec<f64> = (0..rows).map(|_| next()).collect();
         let scale: Vec<f64> = (0..m).map(|k| 0.5 + k as f64).collect();
@@ -302,13 +314,7 @@ mod tests {
         // A random 60 × 7 system scaled over two decades, against nalgebra's eigenvalues
         // and inverse of the same N.
         let (rows, m) = (60, 7);
-        let mut seed = 99u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = super::super::test_rng(99);
         let j: Vec<f64> = (0..rows * m)
             .map(|k| next() * (1.0 + (k / rows) as f64 * 15.0))
             .collect();

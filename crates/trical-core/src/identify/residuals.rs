@@ -9,18 +9,18 @@
 //! (several payloads in one data set) take the scalar path, one chain per payload.
 //!
 //! The Jacobian of a rigid model (no compliance in the model or among the parameters) is
-//! built from the same kernel's frames ([`Chain::point_jacobian_from_frames`]); one with
+//! built from the same kernel's frames ([`RigidColumns`]); one with
 //! compliance needs its undeflected chain and torque derivatives, the scalar
 //! [`Chain::point_jacobian`].
 
 use nalgebra::Vector3;
 
 use crate::chain::{Chain, Joints, Workspace};
-use crate::frame::Frame;
+use crate::jacobian::{BatchPoses, RigidColumns};
 use crate::model::RobotModel;
 use crate::observation::Observation;
-use crate::params::{ParamId, ParamKind};
-use crate::simd::{self, FRAME_VALUES, FRAMES_WIDTH, Isa, frame_from as frame};
+use crate::params::ParamId;
+use crate::simd::{self, Isa, PoseFrames};
 
 use super::System;
 
@@ -28,26 +28,30 @@ use super::System;
 /// identification, reused by every evaluation.
 pub(super) struct Residuals {
     qs: Vec<Joints>,
-    /// Every pose's frames, [`FRAMES_WIDTH`] values a pose (when `one_chain`).
+    /// The observations' points in the TCP frame and weights 1/σ.
+    rs: Vec<Vector3<f64>>,
+    weights: Vec<f64>,
+    /// The predicted world points of the last Jacobian.
+    points: Vec<Vector3<f64>>,
+    /// Every pose's frames in the batch layout ([`simd::frames`]; when `one_chain`).
     frames: Vec<f64>,
     /// The chain `frames` were computed for: an evaluation or a Jacobian of the same
     /// chain (the accepted trial step's, then its linearisation) reads them again.
     frames_of: Option<Chain>,
     /// Whether every observation carries the model's payload (one chain for all).
     one_chain: bool,
-    /// Whether a compliance is among the identified parameters (its column needs the
-    /// torques, so the scalar Jacobian).
-    compliance_identified: bool,
     isa: Isa,
 }
 
 impl Residuals {
-    pub(super) fn new(obs: &[Observation], params: &[ParamId]) -> Residuals {
+    pub(super) fn new(obs: &[Observation]) -> Residuals {
         let one_chain = obs.iter().all(|o| o.payload_kg.is_none());
         Residuals {
-            compliance_identified: params.iter().any(|p| matches!(p.kind(), ParamKind::C(_))),
             qs: obs.iter().map(|o| o.q).collect(),
-            frames: vec![0.0; FRAMES_WIDTH * obs.len()],
+            rs: obs.iter().map(|o| o.r).collect(),
+            weights: obs.iter().map(|o| 1.0 / o.sigma_mm).collect(),
+            points: vec![Vector3::zeros(); obs.len()],
+            frames: vec![0.0; simd::frames_len(obs.len())],
             frames_of: None,
             one_chain,
             isa: Isa::detect(),
@@ -71,9 +75,11 @@ impl Residuals {
         }
         let mut ws = Workspace::new();
         let mut cost = 0.0;
-        for (o, f) in obs.iter().zip(self.frames.chunks_exact(FRAMES_WIDTH)) {
+        for (k, o) in obs.iter().enumerate() {
             let p = if self.one_chain {
-                frame(&f[7 * FRAME_VALUES..]).transform_point(&o.r)
+                PoseFrames::of(&self.frames, k)
+                    .frame(7)
+                    .transform_point(&o.r)
             } else {
                 let mut c = chain;
                 c.payload_mass = o.payload_kg.unwrap_or(model.payload.mass_kg);
@@ -98,25 +104,24 @@ impl Residuals {
         obs: &[Observation],
         params: &[ParamId],
         sys: &mut System,
-        cols: &mut [[f64; 3]],
     ) -> bool {
         let chain = Chain::new(model);
-        if chain.has_compliance || self.compliance_identified || !self.one_chain {
+        // One chain for every pose, no compliance in it or among the parameters.
+        let columns = RigidColumns::new(&chain, params).filter(|_| self.one_chain);
+        let Some(columns) = columns else {
             return false;
-        }
+        };
         self.frames_for(&chain);
-        for (k, (o, v)) in obs
-            .iter()
-            .zip(self.frames.chunks_exact(FRAMES_WIDTH))
-            .enumerate()
-        {
-            let mut f = [Frame::IDENTITY; 7];
-            for (f, v) in f.iter_mut().zip(v.chunks_exact(FRAME_VALUES)) {
-                *f = frame(v);
-            }
-            let tcp = frame(&v[7 * FRAME_VALUES..]);
-            let p = chain.point_jacobian_from_frames(&o.q, &f, &tcp, &o.r, params, cols);
-            sys.set_block(k, o, &p, cols);
+        let poses = BatchPoses {
+            frames: &self.frames,
+            qs: &self.qs,
+            rs: &self.rs,
+            weights: &self.weights,
+            isa: self.isa,
+        };
+        columns.jacobian_into(&poses, &mut self.points, &mut sys.j);
+        for (k, (o, p)) in obs.iter().zip(&self.points).enumerate() {
+            sys.set_residual(k, o, p);
         }
         true
     }
@@ -172,7 +177,7 @@ mod tests {
         moved.joints[2].a_mm += 0.3;
         for payloads in [vec![None], vec![None, Some(3.0), Some(0.0)]] {
             let obs = observations(&payloads);
-            let mut res = Residuals::new(&obs, &[]);
+            let mut res = Residuals::new(&obs);
             assert_eq!(res.one_chain, payloads.len() == 1);
             // The same model twice (the frames read again), another, and back.
             for m in [&thesis, &thesis, &moved, &thesis] {

@@ -117,18 +117,27 @@ fn angles<S: Simd>(s: S, chain: &Chain, q: &[[f64; MAX_LANES]; 6]) -> [Lanes<S>;
 }
 
 impl<S: Simd> Group<S> {
+    /// A group whose every frame is the chain's base, to [`Group::evaluate`] into.
+    #[inline(always)]
+    pub fn at_base(s: S, chain: &Chain) -> Group<S> {
+        let base = splat_frame(s, &chain.base);
+        Group {
+            frames: [base; 7],
+            tcp: base,
+            tau: [Lanes::splat(s, 0.0); 6],
+        }
+    }
+
     /// The undeflected chain of lanes `q` (and, for a model with compliance or when
     /// `torques` asks for them, its holding torques), then the deflection and the chain
-    /// again from the first compliant joint: [`Chain::fk`]'s rule.
+    /// again from the first compliant joint: [`Chain::fk`]'s rule. Into this group (made
+    /// by [`Group::at_base`] for `chain`, reused for every group of a batch): a new group
+    /// returned for each was moved, 3 KB a group, 40 % of the frames kernel's time.
     #[inline(always)]
-    pub fn eval(s: S, chain: &Chain, q: &[[f64; MAX_LANES]; 6], torques: bool) -> Group<S> {
+    pub fn evaluate(&mut self, s: S, chain: &Chain, q: &[[f64; MAX_LANES]; 6], torques: bool) {
         let zero = Lanes::splat(s, 0.0);
         let mut theta = angles(s, chain, q);
-        let mut g = Group {
-            frames: [splat_frame(s, &chain.base); 7],
-            tcp: splat_frame(s, &chain.base),
-            tau: [zero; 6],
-        };
+        let g = self;
         g.chain_from(chain, &theta, 0, zero);
         if chain.has_compliance || torques {
             g.tau = g.torques(chain, zero);
@@ -144,7 +153,6 @@ impl<S: Simd> Group<S> {
             }
             g.chain_from(chain, &theta, first, zero);
         }
-        g
     }
 
     /// Frames `first + 1 ..= 6` and the TCP from frame `first` and the angles.
@@ -224,33 +232,21 @@ impl<S: Simd> Group<S> {
         }
     }
 
-    /// Lane `k`'s world frames F0..F6 and TCP, 12 values a frame (the rotation
-    /// column-major, then the origin: [`FRAME_VALUES`]), for every lane.
+    /// Every lane's world frames F0..F6 and TCP, 12 values a frame (the rotation
+    /// column-major, then the origin: [`FRAME_VALUES`]), into a block of the frames
+    /// layout ([`super::FRAMES_BLOCK`]) from its lane `lane0` on: each value of every lane
+    /// is one register, stored where it goes (no transpose through a buffer).
     #[inline(always)]
-    pub fn write_frames(&self, out: &mut [f64]) {
-        let mut buf = [[0.0; MAX_LANES]; FRAMES_WIDTH];
-        for (f, b) in self
-            .frames
-            .iter()
-            .chain([&self.tcp])
-            .zip(buf.chunks_exact_mut(12))
-        {
+    pub fn write_frames(&self, block: &mut [f64], lane0: usize) {
+        for (i, f) in self.frames.iter().chain([&self.tcp]).enumerate() {
+            let at = i * FRAME_VALUES;
             for col in 0..3 {
                 for row in 0..3 {
-                    f.r[col][row].store(&mut b[3 * col + row]);
+                    put(block, at + 3 * col + row, lane0, f.r[col][row]);
                 }
             }
             for row in 0..3 {
-                f.p[row].store(&mut b[9 + row]);
-            }
-        }
-        for (k, o) in out
-            .chunks_exact_mut(FRAMES_WIDTH)
-            .take(S::F64_LANES)
-            .enumerate()
-        {
-            for (v, b) in o.iter_mut().zip(&buf) {
-                *v = b[k];
+                put(block, at + 9 + row, lane0, f.p[row]);
             }
         }
     }
@@ -268,6 +264,13 @@ impl<S: Simd> Group<S> {
             }
         }
     }
+}
+
+/// Value `v` of every lane into a block of the frames layout from lane `lane0` on.
+#[inline(always)]
+fn put<S: Simd>(block: &mut [f64], v: usize, lane0: usize, x: Lanes<S>) {
+    let at = v * super::FRAMES_BLOCK + lane0;
+    x.store_slice(&mut block[at..at + S::F64_LANES]);
 }
 
 /// The joint sets `qs` (one per lane) as lanes of each joint, or None if one value lies

@@ -38,10 +38,25 @@ impl<S: Simd> Lanes<S> {
         }
     }
 
+    /// `x`, which holds exactly `S::F64_LANES` values.
+    #[inline(always)]
+    pub fn load_slice(s: S, x: &[f64]) -> Self {
+        Lanes {
+            v: S::as_simd_f64s(x).0[0],
+            s,
+        }
+    }
+
     /// The lanes into the first `S::F64_LANES` values of `out`.
     #[inline(always)]
     pub fn store(self, out: &mut [f64; MAX_LANES]) {
         S::as_mut_simd_f64s(&mut out[..S::F64_LANES]).0[0] = self.v;
+    }
+
+    /// The lanes into `out`, which holds exactly `S::F64_LANES` values.
+    #[inline(always)]
+    pub fn store_slice(self, out: &mut [f64]) {
+        S::as_mut_simd_f64s(out).0[0] = self.v;
     }
 
     /// `self · b + c`, fused where the instruction set has FMA. The one 2-lane set

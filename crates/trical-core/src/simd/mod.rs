@@ -17,6 +17,7 @@ use pulp::{Simd, WithSimd};
 use crate::chain::{Chain, Joints, Workspace};
 use fk::Group;
 pub use fk::{FRAME_VALUES, FRAMES_WIDTH};
+pub(crate) use lanes::Lanes;
 pub use lanes::MAX_LANES;
 
 /// An instruction set a batch kernel can run on.
@@ -71,7 +72,36 @@ impl Isa {
     }
 }
 
-/// Run `op` on instruction set `isa`; None for the scalar path or a set this CPU lacks.
+/// A batch kernel's own scalar path: what [`dispatch`] runs where no SIMD set serves.
+pub(crate) trait ScalarPath: WithSimd {
+    /// The kernel one value at a time.
+    fn scalar(self) -> Self::Output;
+}
+
+/// Run `kernel` on instruction set `isa`, or on its scalar path where `isa` is the
+/// scalar one or a set this CPU lacks (never a fault): the one place every batch kernel
+/// is dispatched from.
+pub(crate) fn dispatch<K: ScalarPath>(isa: Isa, kernel: K) -> K::Output {
+    #[cfg(target_arch = "x86_64")]
+    match isa {
+        Isa::Avx2Fma => {
+            if let Some(s) = pulp::x86::V3::try_new() {
+                return Simd::vectorize(s, kernel);
+            }
+        }
+        Isa::Sse42 => {
+            if let Some(s) = pulp::x86::V2::try_new() {
+                return Simd::vectorize(s, kernel);
+            }
+        }
+        Isa::Scalar => {}
+    }
+    kernel.scalar()
+}
+
+/// Run `op` on instruction set `isa`; None for the scalar path or a set this CPU lacks
+/// (the tests' probes; a kernel with a scalar path of its own goes through [`dispatch`]).
+#[cfg(test)]
 pub(crate) fn with_isa<Op: WithSimd>(isa: Isa, op: Op) -> Option<Op::Output> {
     #[cfg(target_arch = "x86_64")]
     {
@@ -92,8 +122,6 @@ enum Output {
     PoseRows,
     /// The six holding torques (N·m).
     Torques,
-    /// The world frames F0..F6 and the TCP ([`FRAMES_WIDTH`] values).
-    Frames,
 }
 
 impl Output {
@@ -101,7 +129,6 @@ impl Output {
         match self {
             Output::PoseRows => 16,
             Output::Torques => 6,
-            Output::Frames => FRAMES_WIDTH,
         }
     }
 
@@ -114,14 +141,76 @@ impl Output {
                 }
             }
             Output::Torques => out.copy_from_slice(&chain.holding_torques(q, ws)),
-            Output::Frames => {
-                chain.pose(q, ws);
-                let frames = ws.frames.iter().chain([&ws.tcp]);
-                for (f, o) in frames.zip(out.chunks_exact_mut(FRAME_VALUES)) {
-                    o[..9].copy_from_slice(f.r.as_slice());
-                    o[9..].copy_from_slice(f.p.as_slice());
-                }
-            }
+        }
+    }
+}
+
+/// Poses a block of the frames layout holds. Value `v` (of [`FRAMES_WIDTH`]) of pose `k`
+/// is at `(k / FRAMES_BLOCK) · FRAMES_BLOCK · FRAMES_WIDTH + v · FRAMES_BLOCK + k %
+/// FRAMES_BLOCK`: a value of four consecutive poses is one AVX2 register, stored as it
+/// is (two SSE registers; the scalar path and a batch's last, partial block write them
+/// one by one).
+pub const FRAMES_BLOCK: usize = 4;
+
+/// The values [`frames`] writes for `n` poses (whole blocks).
+pub fn frames_len(n: usize) -> usize {
+    n.div_ceil(FRAMES_BLOCK) * FRAMES_BLOCK * FRAMES_WIDTH
+}
+
+/// One pose's frames in a buffer [`frames`] wrote: value `v` of the pose is
+/// `block[v · FRAMES_BLOCK + lane]`.
+#[derive(Debug, Clone, Copy)]
+pub struct PoseFrames<'a> {
+    block: &'a [f64],
+    lane: usize,
+}
+
+impl<'a> PoseFrames<'a> {
+    /// Pose `k` of `buf`.
+    #[inline]
+    pub fn of(buf: &'a [f64], k: usize) -> PoseFrames<'a> {
+        let w = FRAMES_BLOCK * FRAMES_WIDTH;
+        let b = k / FRAMES_BLOCK;
+        PoseFrames {
+            block: &buf[b * w..(b + 1) * w],
+            lane: k % FRAMES_BLOCK,
+        }
+    }
+
+    /// Value `v` (< [`FRAMES_WIDTH`]): frame `v / FRAME_VALUES` (F0..F6, then the TCP),
+    /// its rotation column-major, then its origin.
+    #[inline(always)]
+    pub fn value(&self, v: usize) -> f64 {
+        self.block[v * FRAMES_BLOCK + self.lane]
+    }
+
+    /// Value `v` of this pose and the `count − 1` poses after it in its block (which
+    /// holds them: `lane + count ≤ FRAMES_BLOCK`), contiguous.
+    #[inline(always)]
+    pub(crate) fn values(&self, v: usize, count: usize) -> &'a [f64] {
+        let at = v * FRAMES_BLOCK + self.lane;
+        &self.block[at..at + count]
+    }
+
+    /// Frame `i` (0..=6: F0..F6; 7: the TCP).
+    #[inline]
+    pub fn frame(&self, i: usize) -> crate::frame::Frame {
+        let v = |k: usize| self.value(i * FRAME_VALUES + k);
+        crate::frame::Frame {
+            r: nalgebra::Matrix3::new(v(0), v(3), v(6), v(1), v(4), v(7), v(2), v(5), v(8)),
+            p: nalgebra::Vector3::new(v(9), v(10), v(11)),
+        }
+    }
+}
+
+/// The frames of `q` by the scalar chain into lane `lane` of a block of the frames
+/// layout.
+fn scalar_frames(chain: &Chain, q: &Joints, ws: &mut Workspace, block: &mut [f64], lane: usize) {
+    chain.pose(q, ws);
+    for (i, f) in ws.frames.iter().chain([&ws.tcp]).enumerate() {
+        let values = f.r.as_slice().iter().chain(f.p.as_slice());
+        for (k, &x) in values.enumerate() {
+            block[(i * FRAME_VALUES + k) * FRAMES_BLOCK + lane] = x;
         }
     }
 }
@@ -134,7 +223,7 @@ struct Batch<'a> {
     what: Output,
 }
 
-impl Batch<'_> {
+impl ScalarPath for Batch<'_> {
     fn scalar(self) {
         let mut ws = Workspace::new();
         let w = self.what.width();
@@ -152,6 +241,7 @@ impl WithSimd for Batch<'_> {
         let lanes = S::F64_LANES;
         let w = self.what.width();
         let mut ws = Workspace::new();
+        let mut group = Group::at_base(s, self.chain);
         let groups = self.qs.chunks(lanes).zip(self.out.chunks_mut(lanes * w));
         for (qs, out) in groups {
             let lanes_q = if qs.len() == lanes {
@@ -166,9 +256,67 @@ impl WithSimd for Batch<'_> {
                 continue;
             };
             match self.what {
-                Output::PoseRows => Group::eval(s, self.chain, &q, false).write_tcp_rows(out),
-                Output::Torques => Group::eval(s, self.chain, &q, true).write_torques(out),
-                Output::Frames => Group::eval(s, self.chain, &q, false).write_frames(out),
+                Output::PoseRows => {
+                    group.evaluate(s, self.chain, &q, false);
+                    group.write_tcp_rows(out);
+                }
+                Output::Torques => {
+                    group.evaluate(s, self.chain, &q, true);
+                    group.write_torques(out);
+                }
+            }
+        }
+    }
+}
+
+/// [`frames`] of one batch on one thread.
+struct FramesBatch<'a> {
+    chain: &'a Chain,
+    qs: &'a [Joints],
+    /// [`frames_len`] of the poses.
+    out: &'a mut [f64],
+}
+
+impl ScalarPath for FramesBatch<'_> {
+    fn scalar(self) {
+        let mut ws = Workspace::new();
+        let blocks = self.qs.chunks(FRAMES_BLOCK);
+        for (qs, b) in blocks.zip(self.out.chunks_exact_mut(FRAMES_BLOCK * FRAMES_WIDTH)) {
+            for (lane, q) in qs.iter().enumerate() {
+                scalar_frames(self.chain, q, &mut ws, b, lane);
+            }
+        }
+    }
+}
+
+impl WithSimd for FramesBatch<'_> {
+    type Output = ();
+
+    /// A block's poses in groups of the lanes (a group the lanes cannot serve, or lanes
+    /// wider than a block, by the scalar chain).
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, s: S) {
+        let (chain, lanes) = (self.chain, S::F64_LANES);
+        let mut ws = Workspace::new();
+        let mut group = Group::at_base(s, chain);
+        let blocks = self.qs.chunks(FRAMES_BLOCK);
+        for (qs, block) in blocks.zip(self.out.chunks_exact_mut(FRAMES_BLOCK * FRAMES_WIDTH)) {
+            for (g, qs) in qs.chunks(lanes).enumerate() {
+                let lane0 = g * lanes;
+                let whole = qs.len() == lanes && FRAMES_BLOCK.is_multiple_of(lanes);
+                let q = if whole {
+                    fk::transpose(chain, qs)
+                } else {
+                    None
+                };
+                let Some(q) = q else {
+                    for (i, q) in qs.iter().enumerate() {
+                        scalar_frames(chain, q, &mut ws, block, lane0 + i);
+                    }
+                    continue;
+                };
+                group.evaluate(s, chain, &q, false);
+                group.write_frames(block, lane0);
             }
         }
     }
@@ -182,12 +330,7 @@ fn run(chain: &Chain, qs: &[Joints], out: &mut [f64], what: Output, isa: Isa) {
         out: &mut out[..n * what.width()],
         what,
     };
-    if isa.is_supported() && isa != Isa::Scalar {
-        with_isa(isa, batch);
-    } else {
-        // The scalar path, also for a set this CPU lacks (never a fault).
-        batch.scalar();
-    }
+    dispatch(isa, batch);
 }
 
 /// The TCP of every joint set, 16 row-major values a pose, into `out` (as many poses as
@@ -198,21 +341,21 @@ pub fn poses_row_major(chain: &Chain, qs: &[Joints], out: &mut [f64], isa: Isa) 
 
 /// The world frames F0..F6 and the TCP of every joint set ([`FRAMES_WIDTH`] values a
 /// pose, [`FRAME_VALUES`] a frame: the rotation column-major, then the origin; after
-/// compliance, as [`Chain::fk`] leaves them in its workspace) into `out`, on one thread
-/// and instruction set `isa`: what the identification Jacobian of a rigid model is made
-/// from ([`Chain::point_jacobian_from_frames`]).
+/// compliance, as [`Chain::fk`] leaves them in its workspace) into `out` in the frames
+/// layout ([`FRAMES_BLOCK`], read back by [`PoseFrames`]; [`frames_len`] values for
+/// every pose, else as many whole blocks as `out` holds), on one thread and instruction
+/// set `isa`: what the identification Jacobian of a rigid model is made from
+/// ([`crate::jacobian::RigidColumns`]).
 pub fn frames(chain: &Chain, qs: &[Joints], out: &mut [f64], isa: Isa) {
-    run(chain, qs, out, Output::Frames, isa);
-}
-
-/// One frame as [`frames`] writes it, from its [`FRAME_VALUES`] values.
-#[inline]
-pub fn frame_from(values: &[f64]) -> crate::frame::Frame {
-    let v = &values[..FRAME_VALUES];
-    crate::frame::Frame {
-        r: nalgebra::Matrix3::new(v[0], v[3], v[6], v[1], v[4], v[7], v[2], v[5], v[8]),
-        p: nalgebra::Vector3::new(v[9], v[10], v[11]),
-    }
+    let n = qs
+        .len()
+        .min(out.len() / (FRAMES_BLOCK * FRAMES_WIDTH) * FRAMES_BLOCK);
+    let batch = FramesBatch {
+        chain,
+        qs: &qs[..n],
+        out: &mut out[..frames_len(n)],
+    };
+    dispatch(isa, batch);
 }
 
 /// The holding torques of every joint set (N·m, six a pose) into `out`, on one thread

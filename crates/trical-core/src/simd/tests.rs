@@ -187,8 +187,13 @@ fn every_instruction_set_gives_the_frames_of_the_scalar_chain() {
             }
         }
         for isa in Isa::available() {
-            let mut got = vec![f64::NAN; FRAMES_WIDTH * n];
-            frames(&chain, &qs, &mut got, isa);
+            let mut buf = vec![f64::NAN; frames_len(n)];
+            frames(&chain, &qs, &mut buf, isa);
+            // Pose-major, as `want` is: the layout read back by its own reader.
+            let got: Vec<f64> = (0..n)
+                .flat_map(|k| (0..FRAMES_WIDTH).map(move |v| (k, v)))
+                .map(|(k, v)| PoseFrames::of(&buf, k).value(v))
+                .collect();
             compare(
                 &got,
                 &want,
