@@ -4,7 +4,7 @@
 //! The URDFs come from ../shared/reference/urdf (skipped with a message where absent);
 //! the library models are embedded.
 
-mod common;
+use crate::common;
 
 use common::{data, json, s, trical};
 

@@ -1,7 +1,7 @@
 //! `trical identify --batch DIR`: one calibration per robot folder, a summary, and the
 //! `--fail-above` verdict; a broken robot never costs the others their results.
 
-mod common;
+use crate::common;
 
 use common::{data, json, s, simulate_balls, simulate_points, trical};
 

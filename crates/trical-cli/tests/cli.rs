@@ -1,6 +1,6 @@
 //! The `trical` binary: output formats of docs/formats.md and exit codes.
 
-mod common;
+use crate::common;
 
 use common::{data, trical};
 

@@ -1,6 +1,6 @@
 //! `trical compensate`: CSV and KRL round trips, unreachable targets reported.
 
-mod common;
+use crate::common;
 
 use common::{data, s, trical};
 

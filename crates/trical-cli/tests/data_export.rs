@@ -2,7 +2,7 @@
 //! for byte — a file added under `data/` and not embedded fails here — and an export never
 //! overwrites a changed file without `--force`.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

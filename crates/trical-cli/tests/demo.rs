@@ -1,6 +1,6 @@
 //! `trical demo --short`: the whole calibration on the simulated cell, as CI runs it.
 
-mod common;
+use crate::common;
 
 use common::trical;
 

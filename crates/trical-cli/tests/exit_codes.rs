@@ -2,7 +2,7 @@
 //! 2 a robot above `--fail-above` (tests/batch.rs), 3 a device or OS-level I/O failure;
 //! and the logs on stderr (`-q`, `-v`, `RUST_LOG`), never on stdout.
 
-mod common;
+use crate::common;
 
 use common::{data, identify_balls, s, simulate_balls, trical};
 

@@ -1,6 +1,6 @@
 //! `trical simulate` + `trical identify` end to end, and their refusals.
 
-mod common;
+use crate::common;
 
 use common::s;
 use common::{data, identify_balls, trical};

@@ -1,7 +1,7 @@
 //! `--json` on every command: stdout is JSON with the keys docs/formats.md documents, and
 //! the numbers in it agree with the files the command wrote.
 
-mod common;
+use crate::common;
 
 use common::{data, identify_balls, json, s, simulate_points, trical};
 

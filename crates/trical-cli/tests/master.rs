@@ -1,7 +1,7 @@
 //! `trical master`: refuses the simulated probe, reports unreachable indicators as a
 //! device failure naming the port.
 
-mod common;
+use crate::common;
 
 use common::{data, trical};
 

@@ -1,6 +1,6 @@
 //! `trical plan` → `trical measure` (simulated cell) → `trical identify`, end to end.
 
-mod common;
+use crate::common;
 
 use common::{data, s, trical};
 
@@ -186,7 +186,9 @@ fn sigint(child: &std::process::Child) {
 #[test]
 fn ctrl_c_on_the_simulated_cell_exits_130_with_complete_rows_and_a_closed_mcap() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = small_plan(dir.path(), 10);
+    // The thesis' 80 poses: the simulated run takes tens of milliseconds, the SIGINT has
+    // to arrive before its end.
+    let plan = small_plan(dir.path(), 20);
     let run = dir.path().join("run");
     let mut child = spawn_measure(&plan, &run, &[]);
     let csv = run.join("measurements.csv");
@@ -200,7 +202,7 @@ fn ctrl_c_on_the_simulated_cell_exits_130_with_complete_rows_and_a_closed_mcap()
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.ends_with('\n'));
     let rows: Vec<&str> = text.lines().skip(1).collect();
-    assert!(!rows.is_empty() && rows.len() < 40, "{} rows", rows.len());
+    assert!(!rows.is_empty() && rows.len() < 80, "{} rows", rows.len());
     assert!(rows.iter().all(|r| r.split(',').count() == 12), "{text}");
     // The MCAP was finished: its summary and footer read back, the last event is the stop.
     let bytes = std::fs::read(run.join("session.mcap")).unwrap();
@@ -239,36 +241,42 @@ fn ctrl_c_on_the_simulated_cell_exits_130_with_complete_rows_and_a_closed_mcap()
         .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
     idx.sort();
-    assert_eq!(idx, (1..=40).collect::<Vec<_>>());
+    assert_eq!(idx, (1..=80).collect::<Vec<_>>());
 }
 
-#[cfg(unix)]
+/// A measure on a folder another process holds exits 1, names the holder and writes
+/// nothing; once the holder lets go, the same command runs. The holder is this test
+/// process, taking the folder's lock as a run does: a simulated run of a plan ends within
+/// milliseconds, too soon to be caught running by a second process reliably.
 #[test]
-fn a_second_measure_on_a_running_folder_exits_1_naming_the_holder() {
+fn a_measure_on_a_held_folder_exits_1_naming_the_holder() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = small_plan(dir.path(), 10);
+    let plan = small_plan(dir.path(), 3);
     let run = dir.path().join("run");
-    let mut first = spawn_measure(&plan, &run, &[]);
-    wait_for_rows(&run.join("measurements.csv"), 1, &mut first);
-    let (code, _, err) = trical(&[
+    std::fs::create_dir_all(&run).unwrap();
+    let lock = trical_io::campaign_lock::CampaignLock::acquire(&run).unwrap();
+    let cell = data("cells/thesis-cell.toml");
+    let args = [
         "measure",
         "--cell",
-        s(&data("cells/thesis-cell.toml")),
+        s(&cell),
         "--plan",
         &plan,
         "--out",
         s(&run),
         "--resume",
-    ]);
-    let still_running = first.try_wait().unwrap().is_none();
-    sigint(&first);
-    let _ = first.wait();
-    assert!(
-        still_running,
-        "the first run ended before the second started"
-    );
+    ];
+    let (code, _, err) = trical(&args);
     assert_eq!(code, 1, "{err}");
-    assert!(err.contains(&format!("pid {}", first.id())), "{err}");
+    assert!(
+        err.contains(&format!("pid {}", std::process::id())),
+        "{err}"
+    );
+    assert!(!run.join("measurements.csv").exists(), "nothing written");
+    drop(lock);
+    let (code, _, err) = trical(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(run.join("measurements.csv").exists());
 }
 
 #[test]

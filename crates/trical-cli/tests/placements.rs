@@ -3,7 +3,7 @@
 //! each, `measure --placement` takes one per session and `--resume` the next; an unknown
 //! placement is refused by name before anything moves.
 
-mod common;
+use crate::common;
 
 use common::{data, json, s, trical};
 

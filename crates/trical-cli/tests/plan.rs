@@ -1,6 +1,6 @@
 //! `trical plan`: plan.json as docs/formats.md, the poses on their balls.
 
-mod common;
+use crate::common;
 
 use common::{data, trical};
 

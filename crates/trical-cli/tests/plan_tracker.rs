@@ -1,7 +1,7 @@
 //! `trical plan validation` and `trical plan tracker`: the files they write, their
 //! determinism, and their refusals (exit 1, the file named).
 
-mod common;
+use crate::common;
 
 use common::{data, json, s, trical};
 

@@ -14,7 +14,7 @@
 //! snapshots`, then read the `.snap` files under `tests/snapshots/`. CI sets `CI=true`, so
 //! there a missing or different snapshot fails instead of being written.
 
-mod common;
+use crate::common;
 
 use common::{data, json, s, trical};
 use serde_json::{Map, Value};

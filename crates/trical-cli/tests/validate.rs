@@ -1,6 +1,6 @@
 //! `trical validate` on simulated tracker points, in the world and in a tracker frame.
 
-mod common;
+use crate::common;
 
 use common::{data, s, trical};
 

@@ -4,7 +4,7 @@
 //! from noisy measurements at the planned poses, whose error at the validation poses the
 //! accuracy plan lowers against the O1 plan.
 
-mod common;
+use crate::common;
 
 use nalgebra::DMatrix;
 use rand::Rng;

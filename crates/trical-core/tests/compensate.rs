@@ -1,7 +1,7 @@
 //! Compensation round trip: with the calibrated model as the truth, the unmodified
 //! (nominal) controller driven to the fake target puts the TCP on the desired pose.
 
-mod common;
+use crate::common;
 
 use trical_core::compensate::{self, PoseFrame, fake_joints, fake_target};
 use trical_core::ik::nearest_turn;

@@ -1,6 +1,6 @@
 //! Forward kinematics against independent descriptions of the same robot.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Matrix3, Vector3};
 use trical_core::frame::{rot_x, rot_y, rot_z};

@@ -1,7 +1,7 @@
 //! Holding torques: the static Newton–Euler pass against the gradient of the potential
 //! energy (an independent closed form: τ_i = ∂V/∂q_i with V = Σ m g·h).
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use trical_core::{Chain, Joints, Workspace};

@@ -2,7 +2,7 @@
 //! closed form θ = q + θoff + s1 sin q + c1 cos q + s2 sin 2q + c2 cos 2q written out here,
 //! central finite differences of FK, and the TOML text of the model file.
 
-mod common;
+use crate::common;
 
 use common::{fd_point_column, point};
 

@@ -1,7 +1,7 @@
 //! Identification on simulated data: exact recovery of Table 5.1 from noise-free poses,
 //! honest uncertainties under noise, and clear refusals.
 
-mod common;
+use crate::common;
 
 use trical_core::observation::{ball_observations, point_observations};
 use trical_core::sim::{self, Noise, PoseSpread};

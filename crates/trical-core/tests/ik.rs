@@ -1,6 +1,6 @@
 //! Inverse kinematics: FK(IK(T)) = T for every solution, and the known configuration is found.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::{PI, TAU};
 

@@ -1,7 +1,7 @@
 //! The spherical-wrist family written with α2 = 180°: the same arm as the KR6 with joint 3
 //! counted the other way, solved in closed form with the same configurations.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::{PI, TAU};
 

@@ -2,7 +2,7 @@
 //! signs and offsets of UR5e, UR10e and UR5), a calibrated UR by Newton from its
 //! projection, and a chain in no analytic family by multi-start Newton.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 

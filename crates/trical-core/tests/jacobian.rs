@@ -1,6 +1,6 @@
 //! The identification Jacobian against central finite differences, every parameter.
 
-mod common;
+use crate::common;
 
 use common::{fd_point_column, point};
 

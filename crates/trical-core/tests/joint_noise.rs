@@ -4,7 +4,7 @@
 //! ratios against the point's distance from the vertical axis, and the error model's σ per joint against the sample
 //! variance of its own cyclic terms and lost motion.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use trical_core::joint_noise::weigh_by_joint_noise;

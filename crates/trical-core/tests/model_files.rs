@@ -1,6 +1,6 @@
 //! Robot model files: round trips, parameters by name, and the errors of malformed files.
 
-mod common;
+use crate::common;
 
 use trical_core::params::{N_PARAMS, NAMES, THESIS_IDENTIFIED};
 use trical_core::{CoreError, ParamId, RobotModel, Unit};

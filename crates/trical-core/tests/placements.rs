@@ -3,7 +3,7 @@
 //! the demo propose, and a plan over several placements. Expected values are closed
 //! forms written out here (a turn about z by hand), never the code's own frames.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use trical_core::cell_layout::turned_placements;

@@ -1,6 +1,6 @@
 //! Pose planning: determinant-lemma scores, DETMAX, planned poses, and what planning buys.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use rand::seq::SliceRandom;

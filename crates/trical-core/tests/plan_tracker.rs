@@ -1,6 +1,6 @@
 //! Validation and tracker-calibration poses on the thesis cell (thesis §4.1, §5.2, §5.4).
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use trical_core::collision::CollisionModel;

@@ -2,7 +2,7 @@
 //! an exactly linear toy, finite-difference Jacobians and nalgebra's SVD for the closed
 //! form on the real model, and the spread of real identifications over seeded campaigns.
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, Vector3};
 use trical_core::observation::{ball_observations, point_observations};

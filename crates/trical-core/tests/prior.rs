@@ -5,7 +5,7 @@
 //! reported bias (regularised minus least squares) is the closed-form shift
 //! −(JᵀJ + D)⁻¹ D x_ls from a finite-difference Jacobian.
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, DVector};
 use trical_core::identify::physical_scales;

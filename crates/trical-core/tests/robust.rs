@@ -4,7 +4,7 @@
 //! judged on tracker points of the true robot (independent of the fit), not on the fit's
 //! own residuals.
 
-mod common;
+use crate::common;
 
 use trical_core::observation::{ball_observations, point_observations};
 use trical_core::robust::{DEFAULT_HUBER_K, identify_robust};

@@ -2,7 +2,7 @@
 //! data: the truth is known, so what the selection accepts and what the identification
 //! then recovers are checked against the truth, not against the code's own output.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use rand::rngs::StdRng;

@@ -1,6 +1,6 @@
 //! Validation: error statistics, rigid registration, ISO 9283 AP/RP.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Matrix3, Vector3};
 use rand_distr::{Distribution, Normal};

@@ -4,7 +4,7 @@
 //! Reference: the true robot (every recorded point through it lands on its ball) and the
 //! same campaign without aiming.
 
-mod common;
+use crate::common;
 
 use common::{check_rows, run_on_sim, small_plan};
 use trical_io::campaign::{self, CampaignError, CampaignInputs, CampaignSettings};

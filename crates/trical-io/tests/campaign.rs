@@ -1,7 +1,7 @@
 //! A whole campaign against the in-process simulated cell, with injected faults and
 //! `--resume`: every planned point exactly once, each within tolerance of its true ball.
 
-mod common;
+use crate::common;
 
 use common::{check_rows, small_plan};
 use std::sync::Arc;

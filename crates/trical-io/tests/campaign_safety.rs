@@ -2,7 +2,7 @@
 //! it resumes, the joint readback is checked, impossible inputs and readings are refused,
 //! and the joints in the CSV are the controller's, the same as in the MCAP trace.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -3,7 +3,7 @@
 //! indicators (pseudo-terminals on unix, duplex streams otherwise), with the controller
 //! dropping every connection mid-plan and a flaky indicator.
 
-mod common;
+use crate::common;
 
 use common::{check_rows, data, small_plan};
 use std::sync::Arc;

@@ -2,7 +2,7 @@
 //! model, but the campaign's real centring moves and settles, so agreement is a check of
 //! the estimate's assumptions; and the operator's placement trips added exactly.
 
-mod common;
+use crate::common;
 
 use common::{data, run_on_sim, small_plan, small_plan_on};
 use trical_core::cell_layout::turned_placements;

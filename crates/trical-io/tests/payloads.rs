@@ -4,7 +4,7 @@
 //! cannot change weight disks itself, stops before the first change, and measures one
 //! payload per session instead.
 
-mod common;
+use crate::common;
 
 use common::{data, run_on_sim, small_plan_with};
 use trical_core::plan::PlanOptions;

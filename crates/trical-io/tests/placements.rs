@@ -4,7 +4,7 @@
 //! between, `--resume` carrying on — with each pose recorded exactly once and each point
 //! on its placed ball.
 
-mod common;
+use crate::common;
 
 use common::{check_rows, data, run_on_sim, small_plan_on};
 use trical_core::cell_layout::turned_placements;
