@@ -17,6 +17,14 @@
 //! The first start is the greedy selection, the others random; the random starts are
 //! drawn in order from the seed and then run on every core; the best is kept, the first
 //! in start order on a tie. Deterministic for a given seed, whatever the core count.
+//!
+//! A start is not stopped early when it cannot beat the best so far, because no cheap
+//! bound shows that it cannot. The sharpest one is from concavity: any selection S′
+//! within the quotas has log det A′ ≤ log det A + m·ln(T/m), where T is the sum of each
+//! ball's quota-many largest tr Gᵢ against the current A. On the thesis pool that bound
+//! stays above the greedy start's result (log det 97.05). Five random starts ended at
+//! 96.3–96.9, and at those final selections the bounds were still 97.95–98.38, so it
+//! would never stop one. Stopping on a guess instead would change the plans.
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;

@@ -127,15 +127,19 @@ fn ql_root_free(d: &mut [f64], e: &mut [f64]) -> Option<()> {
             if i + 1 != m {
                 e[i + 1] = s * r;
             }
+            // One reciprocal for c and s, and γ²/c as γ²·(r/p) (c = p/r): the two
+            // divisions start together instead of one after the other.
             let old_c = c;
-            c = p / r;
-            s = bb / r;
+            let inv_r = 1.0 / r;
+            let r_over_p = r / p;
+            c = p * inv_r;
+            s = bb * inv_r;
             let old_gamma = gamma;
             let alpha = d[i];
             gamma = c * (alpha - sigma) - s * old_gamma;
             d[i + 1] = old_gamma + (alpha - gamma);
             p = if c != 0.0 {
-                gamma * gamma / c
+                gamma * gamma * r_over_p
             } else {
                 old_c * bb
             };

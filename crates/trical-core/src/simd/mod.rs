@@ -1,12 +1,13 @@
 //! Batch kernels on SIMD lanes, chosen at run time: the one binary runs on any x86-64 and
-//! uses AVX2+FMA (4 lanes) or SSE4.2 (2 lanes) where the CPU has them, through pulp's
-//! safe target-feature dispatch (no `unsafe` here). Every kernel computes what the scalar
-//! reference computes ([`Chain::pose`], [`Chain::holding_torques`]) to rounding — the
-//! tests hold each instruction set to 1e-9 mm of it — and groups that the lanes cannot
-//! serve (a batch's tail, a non-finite or huge joint value) take the scalar path itself.
-//!
-//! AVX-512 (8 lanes) needs pulp's `x86-v4` feature, which stays off until a machine with
-//! it can run the tests.
+//! uses AVX-512 (8 lanes), AVX2+FMA (4 lanes) or SSE4.2 (2 lanes) where the CPU has
+//! them, through pulp's safe target-feature dispatch (no `unsafe` here). Every kernel
+//! computes what the scalar reference computes ([`Chain::pose`],
+//! [`Chain::holding_torques`]) to rounding — the tests hold each instruction set to
+//! 1e-9 mm of it — and groups that the lanes cannot serve (a batch's tail, a non-finite
+//! or huge joint value) take the scalar path itself. AVX-512 and AVX2 both fuse their
+//! multiply-adds and take the same steps in every lane, so a pose's frames and torques
+//! are the same bits on either (tested); only the sums across lanes (the
+//! identification's Gram matrix, [`mod@crate::identify`]) group differently.
 
 mod fk;
 mod lanes;
@@ -29,13 +30,15 @@ pub enum Isa {
     Sse42,
     /// x86-64-v3: AVX2 and FMA, 4 f64 lanes.
     Avx2Fma,
+    /// x86-64-v4: AVX-512 (F, BW, CD, DQ, VL), 8 f64 lanes.
+    Avx512,
 }
 
 impl Isa {
     /// The fastest instruction set this CPU has (no allocation: the batch calls of the
     /// Python bindings ask on every call).
     pub fn detect() -> Isa {
-        [Isa::Avx2Fma, Isa::Sse42]
+        [Isa::Avx512, Isa::Avx2Fma, Isa::Sse42]
             .into_iter()
             .find(|i| i.is_supported())
             .unwrap_or(Isa::Scalar)
@@ -43,7 +46,7 @@ impl Isa {
 
     /// Every instruction set this CPU can run, the scalar path first.
     pub fn available() -> Vec<Isa> {
-        [Isa::Scalar, Isa::Sse42, Isa::Avx2Fma]
+        [Isa::Scalar, Isa::Sse42, Isa::Avx2Fma, Isa::Avx512]
             .into_iter()
             .filter(|i| i.is_supported())
             .collect()
@@ -57,6 +60,8 @@ impl Isa {
             Isa::Sse42 => pulp::x86::V2::try_new().is_some(),
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2Fma => pulp::x86::V3::try_new().is_some(),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => pulp::x86::V4::try_new().is_some(),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -68,6 +73,7 @@ impl Isa {
             Isa::Scalar => "scalar",
             Isa::Sse42 => "sse4.2 (2 lanes)",
             Isa::Avx2Fma => "avx2+fma (4 lanes)",
+            Isa::Avx512 => "avx-512 (8 lanes)",
         }
     }
 }
@@ -84,6 +90,11 @@ pub(crate) trait ScalarPath: WithSimd {
 pub(crate) fn dispatch<K: ScalarPath>(isa: Isa, kernel: K) -> K::Output {
     #[cfg(target_arch = "x86_64")]
     match isa {
+        Isa::Avx512 => {
+            if let Some(s) = pulp::x86::V4::try_new() {
+                return Simd::vectorize(s, kernel);
+            }
+        }
         Isa::Avx2Fma => {
             if let Some(s) = pulp::x86::V3::try_new() {
                 return Simd::vectorize(s, kernel);
@@ -106,6 +117,7 @@ pub(crate) fn with_isa<Op: WithSimd>(isa: Isa, op: Op) -> Option<Op::Output> {
     #[cfg(target_arch = "x86_64")]
     {
         match isa {
+            Isa::Avx512 => return pulp::x86::V4::try_new().map(|s| Simd::vectorize(s, op)),
             Isa::Avx2Fma => return pulp::x86::V3::try_new().map(|s| Simd::vectorize(s, op)),
             Isa::Sse42 => return pulp::x86::V2::try_new().map(|s| Simd::vectorize(s, op)),
             Isa::Scalar => {}
@@ -147,10 +159,10 @@ impl Output {
 
 /// Poses a block of the frames layout holds. Value `v` (of [`FRAMES_WIDTH`]) of pose `k`
 /// is at `(k / FRAMES_BLOCK) · FRAMES_BLOCK · FRAMES_WIDTH + v · FRAMES_BLOCK + k %
-/// FRAMES_BLOCK`: a value of four consecutive poses is one AVX2 register, stored as it
-/// is (two SSE registers; the scalar path and a batch's last, partial block write them
-/// one by one).
-pub const FRAMES_BLOCK: usize = 4;
+/// FRAMES_BLOCK`: a value of eight consecutive poses is one AVX-512 register, stored as
+/// it is (two AVX2 registers, four SSE ones; the scalar path and a batch's last, partial
+/// block write them one by one).
+pub const FRAMES_BLOCK: usize = MAX_LANES;
 
 /// The values [`frames`] writes for `n` poses (whole blocks).
 pub fn frames_len(n: usize) -> usize {

@@ -117,6 +117,33 @@ fn every_instruction_set_matches_the_scalar_reference() {
     }
 }
 
+/// AVX-512 and AVX2 take the same fused steps in every lane: the same bits, pose for
+/// pose (where the CPU has both).
+#[test]
+fn avx512_and_avx2_give_the_same_bits() {
+    let isas = Isa::available();
+    if !(isas.contains(&Isa::Avx512) && isas.contains(&Isa::Avx2Fma)) {
+        eprintln!("skipped: this CPU lacks AVX-512 or AVX2");
+        return;
+    }
+    for (name, chain) in chains() {
+        let qs = joint_sets(&chain, 1001, 5);
+        let n = qs.len();
+        let run = |isa| {
+            let (mut p, mut t) = (vec![f64::NAN; 16 * n], vec![f64::NAN; 6 * n]);
+            let mut f = vec![f64::NAN; super::frames_len(n)];
+            poses_row_major(&chain, &qs, &mut p, isa);
+            holding_torques(&chain, &qs, &mut t, isa);
+            super::frames(&chain, &qs, &mut f, isa);
+            [p, t, f].map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+        };
+        assert!(
+            run(Isa::Avx512) == run(Isa::Avx2Fma),
+            "{name}: AVX-512 and AVX2 differ"
+        );
+    }
+}
+
 #[test]
 fn values_the_lanes_cannot_serve_take_the_scalar_path() {
     let chain = Chain::new(&model("kr6-r700-sixx-thesis.toml"));
