@@ -10,11 +10,13 @@ rtb is timed on three paths, fastest first:
 * `DHRobot.fkine(q)`: the MDH robot of `RevoluteMDH` links, pure Python per pose.
 
 Every result is checked against trical's (the model has no compliance, so both compute
-the same rigid chain): positions to 1e-9 mm, rotations to 1e-12. Prints a Markdown table.
+the same rigid chain): positions to 1e-9 mm, rotations to 1e-12. The calls run one
+after the other in --repeat rounds (scripts/bench_timing.py), so that all of them see
+the same machine; best and median of the rounds. Prints a Markdown table.
 
 Usage (in the venv of tests/python/requirements.txt with trical installed):
 
-    python scripts/bench_fk_python.py [--n 100000] [--seed 1] [--repeat 3] [--skip-dh]
+    python scripts/bench_fk_python.py [--n 100000] [--seed 1] [--repeat 10] [--skip-dh]
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +40,7 @@ import roboticstoolbox as rtb
 from spatialmath import SE3
 
 import trical
+from bench_timing import interleaved
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "data" / "robots" / "kr6-r700-sixx.toml"
@@ -71,15 +74,6 @@ def rtb_dh(model: dict[str, Any]) -> Any:
     )
 
 
-def timed(f: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    best, out = math.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def check(name: str, ours: np.ndarray, ref: np.ndarray) -> None:
     dp = np.abs(ours[:, :3, 3] - ref[:, :3, 3]).max()
     dr = np.abs(ours[:, :3, :3] - ref[:, :3, :3]).max()
@@ -91,7 +85,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=100_000, help="joint sets (default 100000)")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=3, help="best of this many (not for DHRobot)")
+    ap.add_argument(
+        "--repeat", type=int, default=10, help="runs of each, one a round (not for DHRobot)"
+    )
     ap.add_argument("--skip-dh", action="store_true", help="skip the slow pure-Python DHRobot")
     args = ap.parse_args()
 
@@ -113,31 +109,41 @@ def main() -> None:
     ets.eval(q_rad[:100], base_a, tool_a)
     er.fkine(q_rad[:100])
 
-    rows: list[tuple[str, float]] = []
-    t, ours = timed(lambda: robot.fk_many(q_deg), args.repeat)
-    rows.append(("trical `Robot.fk_many` (Rust, GIL released)", t))
     # The thesis model with joint compliance (rtb has none to compare with): each pose
     # then needs the holding torques and a second chain pass. Checked against the scalar
     # single-pose `Robot.fk` on a sample.
     stiff = trical.Robot.from_toml(THESIS)
     stiff.fk_many(q_deg[:100])
-    t_c, comp = timed(lambda: stiff.fk_many(q_deg), args.repeat)
+    # One run of each a round, the rounds interleaved: the VM's speed drifts, and a
+    # call's first runs pay for page faults on its 12.8 MB result and the threads' start.
+    timed = interleaved(
+        [
+            lambda: robot.fk_many(q_deg),
+            lambda: stiff.fk_many(q_deg),
+            lambda: ets.eval(q_rad, base_a, tool_a),
+            lambda: er.fkine(q_rad),
+        ],
+        args.repeat,
+        rounds=args.repeat,
+    )
+    (t, med, ours), (t_c, med_c, comp), (t_e, med_e, ets_ref), (t_f, med_f, fk_ref) = timed
     sample = range(0, args.n, max(1, args.n // 500))
     check("Robot.fk (thesis model)", comp[list(sample)], np.stack([stiff.fk(q_deg[k]) for k in sample]))
-    rows.append(("trical `Robot.fk_many`, thesis model **with compliance**", t_c))
-
-    t, ref = timed(lambda: ets.eval(q_rad, base_a, tool_a), args.repeat)
-    check("rtb ETS.eval", ours, np.asarray(ref).reshape(-1, 4, 4))
-    rows.append(("rtb 1.5.0 `ETS.eval` (C fknm, ndarray out)", t))
-
-    t, ref = timed(lambda: er.fkine(q_rad), args.repeat)
-    check("rtb ERobot.fkine", ours, np.asarray(ref.A).reshape(-1, 4, 4))
-    rows.append(("rtb 1.5.0 `ERobot.fkine` (C fknm, SE3 out)", t))
+    check("rtb ETS.eval", ours, np.asarray(ets_ref).reshape(-1, 4, 4))
+    check("rtb ERobot.fkine", ours, np.asarray(fk_ref.A).reshape(-1, 4, 4))
+    rows: list[tuple[str, float, float]] = [
+        ("trical `Robot.fk_many` (Rust, GIL released)", t, med),
+        ("trical `Robot.fk_many`, thesis model **with compliance**", t_c, med_c),
+        ("rtb 1.5.0 `ETS.eval` (C fknm, ndarray out)", t_e, med_e),
+        ("rtb 1.5.0 `ERobot.fkine` (C fknm, SE3 out)", t_f, med_f),
+    ]
 
     if not args.skip_dh:
-        t, ref = timed(lambda: dh.fkine(q_rad), 1)
+        t0 = time.perf_counter()
+        ref = dh.fkine(q_rad)
+        t_dh = time.perf_counter() - t0
         check("rtb DHRobot.fkine", ours, np.asarray(ref.A).reshape(-1, 4, 4))
-        rows.append(("rtb 1.5.0 `DHRobot.fkine` (Python, SE3 out)", t))
+        rows.append(("rtb 1.5.0 `DHRobot.fkine` (Python, SE3 out; one run)", t_dh, t_dh))
 
     base = rows[0][1]
     print(
@@ -146,10 +152,13 @@ def main() -> None:
         f"trical kernels on {trical.SIMD}"
     )
     print()
-    print("| implementation | total s | ns per pose | ratio to trical |")
-    print("|---|---:|---:|---:|")
-    for name, t in rows:
-        print(f"| {name} | {t:.4f} | {t / args.n * 1e9:.0f} | {t / base:.1f}× |")
+    print(f"Best (median) of {args.repeat} interleaved runs each.")
+    print()
+    print("| implementation | total s | ns per pose | median ns per pose | ratio to trical |")
+    print("|---|---:|---:|---:|---:|")
+    for name, t, med in rows:
+        ns, med_ns = t / args.n * 1e9, med / args.n * 1e9
+        print(f"| {name} | {t:.4f} | {ns:.0f} | {med_ns:.0f} | {t / base:.1f}× |")
     ets_t = rows[2][1]
     print()
     print(f"rtb `ETS.eval` (rigid) per pose / trical `fk_many` with compliance per pose: {ets_t / t_c:.1f}×")

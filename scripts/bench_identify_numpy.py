@@ -32,9 +32,7 @@ import argparse
 import math
 import os
 import platform
-import time
 from pathlib import Path
-from typing import Any, Callable
 
 # One BLAS thread: a 240 × 25 lstsq gains nothing from more, and OpenBLAS's idle threads
 # spin after each call, taking the second core from the trical rounds interleaved with
@@ -44,6 +42,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402  (after the thread setting, which numpy reads on import)
 
 import trical
+from bench_timing import interleaved
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = ROOT / "data" / "robots" / "kr6-r700-sixx.toml"
@@ -153,25 +152,6 @@ def gauss_newton(start: dict[str, float], q_deg: np.ndarray, xyz: np.ndarray) ->
         if np.abs(j @ step).max() <= POINT_TOLERANCE_MM:
             return p, it
     raise RuntimeError("numpy Gauss–Newton did not converge in 50 iterations")
-
-
-def interleaved(
-    fs: list[Callable[[], Any]], repeat: int, rounds: int = 10
-) -> list[tuple[float, float, Any]]:
-    """Best, median and last result of each of `fs`, run `repeat` times each in `rounds`
-    interleaved rounds: this VM's speed drifts over seconds, and running one side's runs
-    all before the other's let the drift decide the ratio (trical's 300 runs take a
-    tenth of a second, numpy's one second)."""
-    times: list[list[float]] = [[] for _ in fs]
-    out: list[Any] = [None for _ in fs]
-    per_round = max(1, repeat // rounds)
-    for _ in range(rounds):
-        for k, f in enumerate(fs):
-            for _ in range(per_round):
-                t0 = time.perf_counter()
-                out[k] = f()
-                times[k].append(time.perf_counter() - t0)
-    return [(min(t), float(np.median(t)), o) for t, o in zip(times, out)]
 
 
 def main() -> None:
