@@ -26,7 +26,7 @@ pub(super) struct ScaledSvd {
 /// whose products with V give U·S (the eigen path never forms U).
 pub(super) enum Left {
     U(Vec<f64>),
-    Scaled(Vec<f64>),
+    Scaled(crate::simd::Aligned),
 }
 
 impl ScaledSvd {
@@ -126,7 +126,7 @@ pub(super) fn svd_by_faer(
 }
 
 /// `sys.j` with column `c` divided by `scale[c]`; an error if anything is not finite.
-pub(super) fn scaled_columns(sys: &System, scale: &[f64]) -> Result<Vec<f64>> {
+pub(super) fn scaled_columns(sys: &System, scale: &[f64]) -> Result<crate::simd::Aligned> {
     let rows = sys.rows;
     let mut js = sys.j.clone();
     for (c, s) in scale.iter().enumerate() {
@@ -194,7 +194,11 @@ pub(super) fn rms_singular_values(
 ) -> Result<Vec<f64>> {
     let (rows, m) = (sys.rows, sys.m);
     let sq = (n_obs.max(1) as f64).sqrt();
-    let norms: Vec<f64> = (0..m).map(|c| sys.column_norm(c)).collect();
+    // A known Gram matrix holds the column norms on its diagonal (‖J_c‖ = √N_cc · by_c).
+    let norms: Vec<f64> = match known {
+        Some((gram, by)) => (0..m).map(|c| gram[c * m + c].sqrt() * by[c]).collect(),
+        None => (0..m).map(|c| sys.column_norm(c)).collect(),
+    };
     let max_norm = norms.iter().copied().fold(0.0, f64::max).max(1e-300);
     let scale: Vec<f64> = norms
         .iter()
@@ -203,9 +207,11 @@ pub(super) fn rms_singular_values(
     let mut g = vec![0.0; m * m];
     match known {
         Some((gram, by)) => {
+            // One division a column, not an entry.
+            let f: Vec<f64> = by.iter().zip(&scale).map(|(b, s)| b / s).collect();
             for a in 0..m {
                 for b in 0..m {
-                    g[a * m + b] = gram[a * m + b] * (by[a] * by[b]) / (scale[a] * scale[b]);
+                    g[a * m + b] = gram[a * m + b] * f[a] * f[b];
                 }
             }
         }

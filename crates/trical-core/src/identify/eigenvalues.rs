@@ -80,21 +80,50 @@ fn tridiagonalize(a: &mut [f64], m: usize) -> (Vec<f64>, Vec<f64>) {
 /// it: on the squared off-diagonal, so a step takes no square root and its chain of
 /// dependent operations is two divisions long (the classical implicit QL's square root
 /// and division were most of the eigenvalues' time). A shift from the leading 2 × 2
-/// block, a 2 × 2 block solved in closed form. None without convergence.
+/// block, a 2 × 2 block solved in closed form. Each unreduced block is turned end for
+/// end where its last diagonal entry is the smaller, which is `dsterf`'s choice between QL
+/// and QR (only the values are wanted, so the order is free). On the identification's
+/// Gram matrix that is 662 steps instead of 748. None without convergence.
 fn ql_root_free(d: &mut [f64], e: &mut [f64]) -> Option<()> {
     let n = d.len();
     for x in e.iter_mut() {
         *x *= *x;
     }
-    let eps2 = f64::EPSILON * f64::EPSILON;
+    let mut l0 = 0;
+    while l0 < n {
+        let end = split_after(d, e, l0);
+        if d[end].abs() < d[l0].abs() {
+            d[l0..=end].reverse();
+            e[l0..end].reverse();
+        }
+        ql_block(&mut d[l0..=end], &mut e[l0..=end])?;
+        l0 = end + 1;
+    }
+    Some(())
+}
+
+/// Squared off-diagonals below this share of the product of their neighbours on the
+/// diagonal are negligible (`dsterf`'s test).
+const EPS2: f64 = f64::EPSILON * f64::EPSILON;
+
+/// The last row of the unreduced block that starts at row `l`: the first negligible
+/// squared off-diagonal at or after `l` ends it.
+fn split_after(d: &[f64], e: &[f64], l: usize) -> usize {
+    let mut m = l;
+    while m + 1 < d.len() && e[m].abs() > EPS2 * (d[m] * d[m + 1]).abs() {
+        m += 1;
+    }
+    m
+}
+
+/// The root-free QL iteration on one block (`e` squared; its last entry is not read).
+fn ql_block(d: &mut [f64], e: &mut [f64]) -> Option<()> {
+    let n = d.len();
     let mut l = 0;
     let mut iterations = 0;
     while l < n {
-        // The first negligible off-diagonal at or after l splits the matrix there.
-        let mut m = l;
-        while m + 1 < n && e[m].abs() > eps2 * (d[m] * d[m + 1]).abs() {
-            m += 1;
-        }
+        // The first negligible off-diagonal at or after l splits the block there.
+        let m = split_after(d, e, l);
         if m == l {
             l += 1;
             iterations = 0;

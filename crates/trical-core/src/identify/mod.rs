@@ -269,8 +269,9 @@ pub struct Identification {
 
 /// The weighted Jacobian (column-major, 3n × m), weighted residual, raw residuals.
 struct System {
-    j: Vec<f64>,
-    e: Vec<f64>,
+    /// The weighted Jacobian, column-major, from a cache line (the Gram kernel streams it).
+    j: crate::simd::Aligned,
+    e: crate::simd::Aligned,
     rows: usize,
     m: usize,
 }
@@ -278,8 +279,8 @@ struct System {
 impl System {
     fn new(n: usize, m: usize) -> System {
         System {
-            j: vec![0.0; 3 * n * m],
-            e: vec![0.0; 3 * n],
+            j: crate::simd::Aligned::zeros(3 * n * m),
+            e: crate::simd::Aligned::zeros(3 * n),
             rows: 3 * n,
             m,
         }
@@ -973,7 +974,7 @@ pub fn identify(
 /// data, so a design the prediction accepts is one the identification would solve.
 pub(crate) struct Design {
     /// The weighted, scaled Jacobian, column-major `rows × m`.
-    pub(crate) js: Vec<f64>,
+    pub(crate) js: crate::simd::Aligned,
     /// Rows (3 per observation).
     pub(crate) rows: usize,
     /// Millimetres per internal unit of each column (what divides it).

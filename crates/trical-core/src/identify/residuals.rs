@@ -34,7 +34,7 @@ pub(super) struct Residuals {
     /// The predicted world points of the last Jacobian.
     points: Vec<Vector3<f64>>,
     /// Every pose's frames in the batch layout ([`simd::frames`]; when `one_chain`).
-    frames: Vec<f64>,
+    frames: simd::Aligned,
     /// The chain `frames` were computed for: an evaluation or a Jacobian of the same
     /// chain (the accepted trial step's, then its linearisation) reads them again.
     frames_of: Option<Chain>,
@@ -51,7 +51,7 @@ impl Residuals {
             rs: obs.iter().map(|o| o.r).collect(),
             weights: obs.iter().map(|o| 1.0 / o.sigma_mm).collect(),
             points: vec![Vector3::zeros(); obs.len()],
-            frames: vec![0.0; simd::frames_len(obs.len())],
+            frames: simd::Aligned::zeros(simd::frames_len(obs.len())),
             frames_of: None,
             one_chain,
             isa: Isa::detect(),

@@ -30,7 +30,10 @@ struct Frames<S: Simd> {
     p: [Lanes<S>; 3],
 }
 
-/// What one group evaluation leaves: the world frames F0..F6, the TCP, the torques.
+/// What one group evaluation leaves: the world frames F0..F6, the TCP, the torques. On
+/// a cache line, so that no register of it straddles two (pulp's vector types align to
+/// 8 bytes only).
+#[repr(C, align(64))]
 pub struct Group<S: Simd> {
     frames: [Frames<S>; 7],
     tcp: Frames<S>,

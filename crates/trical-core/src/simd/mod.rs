@@ -9,6 +9,7 @@
 //! are the same bits on either (tested); only the sums across lanes (the
 //! identification's Gram matrix, [`mod@crate::identify`]) group differently.
 
+mod aligned;
 mod fk;
 mod lanes;
 mod sincos;
@@ -16,6 +17,7 @@ mod sincos;
 use pulp::{Simd, WithSimd};
 
 use crate::chain::{Chain, Joints, Workspace};
+pub use aligned::Aligned;
 use fk::Group;
 pub use fk::{FRAME_VALUES, FRAMES_WIDTH};
 pub(crate) use lanes::Lanes;
