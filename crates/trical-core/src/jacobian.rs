@@ -127,8 +127,6 @@ impl Chain {
             let f = &d[j + 1];
             f.r.column(2).cross(&(p - f.p))
         });
-        // The tool frame of the undeflected chain (only tool parameters read it, and they
-        // do not move the links; any frame will do there).
         let deflected = Framed {
             frames: d,
             tcp: &tool_world,

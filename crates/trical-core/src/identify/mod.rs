@@ -49,6 +49,8 @@
 mod decomposition;
 mod eigenvalues;
 mod gram;
+mod normal;
+mod residuals;
 
 /// A deterministic generator in [−0.5, 0.5) for the tests of the identification's
 /// kernels (an LCG: the same matrices on every machine, no dependency).
@@ -62,8 +64,6 @@ fn test_rng(seed: u64) -> impl FnMut() -> f64 {
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     }
 }
-mod normal;
-mod residuals;
 
 use nalgebra::Vector3;
 

@@ -16,7 +16,7 @@ use crate::frame::Frame;
 use crate::params::{ParamId, ParamKind};
 use pulp::{Simd, WithSimd};
 
-use crate::simd::{self, FRAME_VALUES, FRAMES_BLOCK, Lanes, MAX_LANES, ScalarPath};
+use crate::simd::{self, FRAME_VALUES, Lanes, MAX_LANES, ScalarPath};
 
 /// The index of the TCP frame among a pose's frames (F0..F6, then the TCP).
 const TCP: usize = 7;
@@ -387,11 +387,8 @@ impl WithSimd for Kernel<'_> {
     #[inline(always)]
     fn with_simd<S: Simd>(mut self, s: S) {
         let (lanes, n) = (S::F64_LANES, self.points.len());
-        let grouped = if FRAMES_BLOCK.is_multiple_of(lanes) {
-            n / lanes * lanes
-        } else {
-            0
-        };
+        // Whole groups of lanes from a block's start: each lies within one block.
+        let grouped = n / lanes * lanes;
         let mut t = [[0.0; MAX_LANES]; 4];
         for k0 in (0..grouped).step_by(lanes) {
             let v = simd::PoseFrames::of(self.frames, k0);

@@ -113,20 +113,24 @@ pub(crate) fn dispatch<K: ScalarPath>(isa: Isa, kernel: K) -> K::Output {
 }
 
 /// Run `op` on instruction set `isa`; None for the scalar path or a set this CPU lacks
-/// (the tests' probes; a kernel with a scalar path of its own goes through [`dispatch`]).
+/// (the tests' probes), through [`dispatch`] like every kernel.
 #[cfg(test)]
 pub(crate) fn with_isa<Op: WithSimd>(isa: Isa, op: Op) -> Option<Op::Output> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        match isa {
-            Isa::Avx512 => return pulp::x86::V4::try_new().map(|s| Simd::vectorize(s, op)),
-            Isa::Avx2Fma => return pulp::x86::V3::try_new().map(|s| Simd::vectorize(s, op)),
-            Isa::Sse42 => return pulp::x86::V2::try_new().map(|s| Simd::vectorize(s, op)),
-            Isa::Scalar => {}
+    /// `op` with no scalar path: only dispatched to a SIMD set the CPU has.
+    struct Probe<Op>(Op);
+    impl<Op: WithSimd> WithSimd for Probe<Op> {
+        type Output = Option<Op::Output>;
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, s: S) -> Self::Output {
+            Some(self.0.with_simd(s))
         }
     }
-    let _ = (isa, op);
-    None
+    impl<Op: WithSimd> ScalarPath for Probe<Op> {
+        fn scalar(self) -> Self::Output {
+            None
+        }
+    }
+    dispatch(isa, Probe(op))
 }
 
 /// What a batch writes per pose.
@@ -165,6 +169,10 @@ impl Output {
 /// it is (two AVX2 registers, four SSE ones; the scalar path and a batch's last, partial
 /// block write them one by one).
 pub const FRAMES_BLOCK: usize = MAX_LANES;
+
+// Every instruction set's lane count (2, 4, 8) divides a block: a group of lanes never
+// spans two blocks.
+const _: () = assert!(FRAMES_BLOCK.is_multiple_of(8));
 
 /// The values [`frames`] writes for `n` poses (whole blocks).
 pub fn frames_len(n: usize) -> usize {
@@ -306,8 +314,8 @@ impl ScalarPath for FramesBatch<'_> {
 impl WithSimd for FramesBatch<'_> {
     type Output = ();
 
-    /// A block's poses in groups of the lanes (a group the lanes cannot serve, or lanes
-    /// wider than a block, by the scalar chain).
+    /// A block's poses in groups of the lanes (a group the lanes cannot serve by the
+    /// scalar chain).
     #[inline(always)]
     fn with_simd<S: Simd>(self, s: S) {
         let (chain, lanes) = (self.chain, S::F64_LANES);
@@ -317,8 +325,7 @@ impl WithSimd for FramesBatch<'_> {
         for (qs, block) in blocks.zip(self.out.chunks_exact_mut(FRAMES_BLOCK * FRAMES_WIDTH)) {
             for (g, qs) in qs.chunks(lanes).enumerate() {
                 let lane0 = g * lanes;
-                let whole = qs.len() == lanes && FRAMES_BLOCK.is_multiple_of(lanes);
-                let q = if whole {
+                let q = if qs.len() == lanes {
                     fk::transpose(chain, qs)
                 } else {
                     None
